@@ -247,6 +247,12 @@ class Machine:
     def set_phosphor(self, name: str) -> None:
         self.board.set_phosphor(name)
 
+    def svg_text(self) -> str:
+        """The visible segments as an SVG document (``emulator.svg``; EXPORT SVG over the wire)."""
+        from emulator.svg import svg_text
+
+        return svg_text(self)
+
     def export_svg(self, path) -> str:
         """The visible segments as SVG (``emulator.svg``): vectors with their styles, colours, dots, text."""
         from emulator.svg import export_svg

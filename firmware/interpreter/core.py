@@ -22,6 +22,7 @@ from firmware.interpreter.pick import LightPen
 from firmware.interpreter.primitives import Primitives, _PrimitiveRun, _Registers
 from firmware.interpreter.text import TextLayout
 from firmware.interpreter.three_d import ThreeD
+from firmware.protocol.functions import MAX_SVG_BYTES, SVG_CHUNK_BYTES
 from firmware.segments import UNSEGMENTED, SegmentStore, TransformRangeError
 
 F = P.FunctionId
@@ -64,6 +65,9 @@ class Interpreter(Attributes, InputDevices, LightPen, TextLayout, Primitives, Th
         # INQUIRE PIXEL on a frame-buffer board: the board answers the colour index it stores at a
         # point (``Board.pixel_index``; None where it keeps no frame buffer: a vector display)
         self._pixel_index = machine.pixel_index if machine is not None else (lambda x, y: None)
+        # EXPORT SVG: the board draws its display file as SVG (``Machine.svg_text``; None: a bare store)
+        self._svg_text = machine.svg_text if machine is not None else None
+        self._svg = b""                          # the snapshot EXPORT SVG reads on in
         # the light pen: the display processor's pen circuit (None: no pick device here)
         self._pen = pen
         self.pending: deque[bytes] = deque()
@@ -379,6 +383,7 @@ class Interpreter(Attributes, InputDevices, LightPen, TextLayout, Primitives, Th
             F.INQUIRE_COLOUR_REPRESENTATION: self._inquire_colour_representation,
             F.INQUIRE_SEGMENT_STORAGE: lambda ws: (store.free_words, store.memory.size - store.refresh_words),
             F.INQUIRE_PIXEL: self._inquire_pixel,
+            F.EXPORT_SVG: self._export_svg,
             F.SET_INTENSITY: self._set_intensity,
         }
         for cls in (LOCATOR, STROKE, VALUATOR, CHOICE, STRING):      # input (firmware.interpreter.input)
@@ -568,6 +573,21 @@ class Interpreter(Attributes, InputDevices, LightPen, TextLayout, Primitives, Th
         if index in self.colour_table:
             return self.colour_table[index]
         return (0.0, 0.0, 0.0) if index == 0 else (1.0, 1.0, 1.0)
+
+    def _export_svg(self, ws_id: int, offset: int) -> tuple:
+        """EXPORT SVG (Afterglow): SVG_CHUNK_BYTES of the picture from ``offset``; offset 0 takes a new
+        snapshot (at most MAX_SVG_BYTES), later offsets read on in it."""
+        fn = F.EXPORT_SVG.title
+        if offset == 0:
+            if self._svg_text is None:
+                raise GKSError(FIRMWARE_FAULT, fn, "this workstation has no display processor to draw it")
+            text = self._svg_text().encode("utf-8")
+            if len(text) > MAX_SVG_BYTES:
+                raise GKSError(300, fn, f"the SVG would be {len(text):,} bytes; at most {MAX_SVG_BYTES:,}")
+            self._svg = text
+        if offset > len(self._svg):
+            raise GKSError(2000, fn, f"offset {offset}: the SVG snapshot is {len(self._svg)} bytes (ask offset 0 first)")
+        return len(self._svg), self._svg[offset:offset + SVG_CHUNK_BYTES]
 
     def _inquire_pixel(self, ws_id: int, x: float, y: float) -> tuple:
         """INQUIRE PIXEL (ISO 7942 5.12): the colour index at NDC (x, y).

@@ -1,7 +1,10 @@
 """SVG export: the visible segments as the display processor draws them, in the tube's units."""
 import xml.etree.ElementTree as ET
 
+import numpy as np
 import pytest
+
+from emulator import gks
 
 from emulator.__main__ import main
 from emulator.machine import Machine
@@ -65,3 +68,74 @@ def test_an_svg_path_must_end_in_svg(capsys):
     with pytest.raises(SystemExit) as exc:
         main(["demo", "--svg", "x.png"])
     assert exc.value.code == 2 and "--svg writes a .svg file" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------- from the host, over the link
+def _line_ends(words):
+    """The LINE_ABS end points of a segment's display-file words (tube units), in order."""
+    from firmware import isa
+
+    out, i = [], 0
+    while i < words.size:
+        ins = isa.decode_at(words, i)
+        if ins.op.mnemonic == "LINE_ABS":
+            out.append(tuple(int(v) for v in ins.operands[:2]))
+        i += ins.length
+    return out
+
+
+def _path_points(path):
+    """(x, y) of an SVG path's M/L points, back in tube units (y up)."""
+    tokens = path.get("d").replace("M", " ").replace("L", " ").split()
+    xy = [float(t) for t in tokens]
+    return [(round(x), round(1023 - y)) for x, y in zip(xy[0::2], xy[1::2])]
+
+
+def test_the_host_asks_the_workstation_for_its_svg_and_it_matches_the_display_file(tmp_path):
+    from firmware.protocol.functions import SVG_CHUNK_BYTES
+    from tests.served import served_workstation
+
+    g, machine, server = served_workstation(prefix="svg-host")
+    g.create_segment(3)
+    g.polyline([0.1, 0.5, 0.9], [0.1, 0.9, 0.1])
+    g.close_segment()
+    g.create_segment(4)
+    # many short strokes: the document is longer than one reply, so it comes in several chunks
+    xs = np.linspace(0.05, 0.95, 1200)
+    g.polyline(xs, 0.5 + 0.3 * np.sin(xs * 40))
+    g.close_segment()
+    g.create_segment(5)
+    g.polyline([0.0, 1.0], [1.0, 0.0])
+    g.close_segment()
+    g.set_visibility(5, gks.INVISIBLE)
+    path = g.export_svg(1, tmp_path / "host.svg")
+    text = (tmp_path / "host.svg").read_text()
+    assert len(text.encode()) > 3 * SVG_CHUNK_BYTES                     # it took several replies
+    assert text == machine.svg_text()                                  # whole, in order
+    root = ET.parse(path).getroot()
+    assert root.get("viewBox") == "0 0 1024 1024"
+    for name in (3, 4):
+        paths = _paths(root, f"segment-{name}")
+        words = machine.display_file.segment_words(name)
+        # each path starts where the beam moved to; then, path after path, the beam visits every
+        # LINE_ABS end point of the segment's display-file code, in order
+        ends = [pt for p in paths for pt in _path_points(p)[1:]]
+        assert ends == _line_ends(words) and len(ends) >= 2, name
+    assert root.find(".//svg:g[@id='segment-5']", NS) is None        # invisible: not exported
+    g.emergency_close_gks()
+
+
+def test_export_svg_from_the_host_refuses_a_metafile_workstation_and_a_non_svg_path(tmp_path):
+    from tests.served import served_workstation
+
+    g, machine, server = served_workstation(prefix="svg-host-bad")
+    with pytest.raises(ValueError, match=r"\.svg file"):
+        g.export_svg(1, tmp_path / "x.png")
+    g.open_workstation(9, str(tmp_path / "s.gksm"), gks.MO)
+    with pytest.raises(gks.GKSError):
+        g.inquire_svg(9)
+    with pytest.raises(gks.GKSError) as e:
+        g.export_svg(7, tmp_path / "y.svg")                          # not open
+    assert e.value.number == 25
+    assert not (tmp_path / "y.svg").exists()
+    g.emergency_close_gks()
