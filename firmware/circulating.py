@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from devices.drum import CirculatingFrameBuffer
+from firmware.plasma import show_program
 from firmware.segments import SegmentStore
 from firmware.vector_trace import SegmentCells
 
@@ -55,6 +56,14 @@ class CirculatingRasterFirmware:
             sc.rename(d["old"], d["new"])
         elif event == "clear":
             self._write("clear", sc.clear(), 0)
+
+    def load(self, addr: int) -> None:
+        """A display file loaded at ``addr`` (raw words, ``afterglow run``): the pixels it lights are
+        written (those of a program loaded before that it does not light, cleared), each word when
+        it comes round."""
+        lit, dark = show_program(self.segment_cells, addr)
+        self._write(f"load {addr}", np.concatenate([dark, lit]),
+                    np.concatenate([np.zeros(dark.size, np.uint8), np.ones(lit.size, np.uint8)]))
 
     def _remove(self, name: int) -> None:
         cells, shared = self.segment_cells.hide(name)

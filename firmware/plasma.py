@@ -28,8 +28,38 @@ from __future__ import annotations
 import numpy as np
 
 from devices.plasma import PlasmaPanel
-from firmware.segments import SegmentStore
-from firmware.vector_trace import SegmentCells
+from firmware.segments import IDENTITY_MATRIX, SegmentStore, encode_transform
+from firmware.vector_trace import TRACE_LIMIT_NS, SegmentCells, line_cells
+
+LOADED = -1          # SegmentCells' key of a program loaded by ``load`` (no segment has a negative name)
+
+
+def trace_program(cells: SegmentCells, addr: int) -> np.ndarray:
+    """The cells a display file loaded at ``addr`` lights in one pass of the display processor
+    (from ``addr`` to its first END_FRAME or HALT; a program that never gets there is cut off after
+    ``TRACE_LIMIT_NS`` of the tracer's clock and keeps what it drew), from the processor's reset
+    registers: beam at the origin, identity matrix.  ``afterglow run`` on a dot-addressed device."""
+    p = cells.processor
+    p.restart(int(addr), stack=(), name=0, blink=0, intensity=7, linestyle=0, charsize=0, colour=1,
+              beam_x=0, beam_y=0, transform=encode_transform(IDENTITY_MATRIX))
+    p.run_to_sync(max(p.time_ns, p.busy_until_ns) + TRACE_LIMIT_NS)
+    p.halted = True                      # stopped again until the store's next change traces a segment
+    v = cells.recorder.take()
+    if cells.offset != (0, 0):
+        v = v + np.array([cells.offset[0], cells.offset[1]] * 2, dtype=np.float64)
+    return line_cells(v, cells.width, cells.height)
+
+
+def show_program(cells: SegmentCells, addr: int) -> tuple[np.ndarray, np.ndarray]:
+    """Trace the program at ``addr`` into ``cells`` in place of any program loaded before:
+    (cells that light up, cells of the old program that no longer anything lights)."""
+    old, _ = cells.hide(LOADED)
+    new = trace_program(cells, addr)
+    cells.cells[LOADED] = new
+    cells.count[new] += 1
+    lit_now = new[cells.count[new] == 1]
+    dark_now = old[cells.count[old] == 0] if old.size else old
+    return lit_now, dark_now
 
 
 class PlasmaFirmware:
@@ -92,6 +122,18 @@ class PlasmaFirmware:
         self.erases += 1
         self.rewritten += int(shared.size)
         self.last_job = (f"erase {name}", int(cells.size), int(shared.size), t0, end)
+        return end
+
+    def load(self, addr: int) -> int:
+        """A display file loaded at ``addr`` (raw words, ``afterglow run``): its cells are traced and
+        written (the cells of a program loaded before that it does not light are erased first);
+        returns when the pulses end."""
+        lit, dark = show_program(self.segment_cells, addr)
+        t0 = max(self.panel.time_ns, self.panel.busy_until_ns)
+        self.panel.erase_cells(dark, t0)
+        end = self.panel.write_cells(lit, t0)
+        self.draws += 1
+        self.last_job = (f"load {addr}", int(dark.size), int(lit.size), t0, end)
         return end
 
     def lit(self) -> np.ndarray:

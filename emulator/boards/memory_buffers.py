@@ -94,6 +94,12 @@ class CirculatingRasterBoard(BoardBase):
             self.run_until(ready)
         yield self.display_file
 
+    def load(self, words, addr: int = 0) -> None:
+        """Write raw display-file words at ``addr``; the firmware traces them once (to END_FRAME or
+        HALT) and writes their pixels into the circulating memory as its words come round."""
+        self.memory.write(addr, words)
+        self.firmware.load(int(addr))
+
     # --------------------------------------------------------------- views
     @property
     def beam(self) -> tuple[float, float, bool]:

@@ -74,6 +74,12 @@ class PlasmaBoard(BoardBase):
         self.crt.advance_to(max(self.crt.time_ns, self.crt.busy_until_ns))
         yield self.display_file
 
+    def load(self, words, addr: int = 0) -> None:
+        """Write raw display-file words at ``addr``; the firmware traces them once (to END_FRAME or
+        HALT) and the address drivers write their cells: the panel keeps them with no refresh."""
+        self.memory.write(addr, words)
+        self.firmware.load(int(addr))
+
     # --------------------------------------------------------------- views
     @property
     def beam(self) -> tuple[float, float, bool]:

@@ -101,3 +101,21 @@ def test_delete_clears_only_pixels_no_other_segment_lights():
     assert m.firmware.last_update[1] == 480 - 1             # the row's 480 pixels less the crossing
     _settle(m)
     assert m.framebuffer.read_pixel(col, row) == 1 and m.framebuffer.pixels()[row].sum() == 1
+
+
+@pytest.mark.parametrize("device", ["drum", "shift-register"])
+def test_a_loaded_program_is_written_into_the_circulating_memory(device):
+    """``load`` (afterglow run): the firmware traces the display file from its address to END_FRAME
+    and writes its pixels as their words come round; the scan-out shows them."""
+    from tools.asm import assemble
+
+    square = ("start: MOVE_ABS 0, 0\n LINE_REL 1023, 0\n LINE_REL 0, 1023\n END_FRAME\n JUMP start\n")
+    m = Machine(device=device)
+    m.load(assemble(square), 0)
+    assert m.firmware.last_update[0] == "load 0"
+    _settle(m)
+    fb = np.array([[m.framebuffer.read_pixel(x, 479) for x in range(80, 560)]])
+    assert fb.all()                                                     # the bottom edge, row 479
+    assert all(m.framebuffer.read_pixel(559, y) for y in range(0, 480, 7))   # the right edge
+    assert m.framebuffer.read_pixel(300, 240) == 0
+    assert m.screen[479, 300].max() > 100

@@ -114,3 +114,47 @@ def test_the_demo_runs_and_shows_what_the_panel_did():
     lines = m.status_lines()
     assert lines[0].startswith("plasma 512 x 512 cells  60 lines/inch")
     assert any("rewritten" in line for line in lines)
+
+
+# ----------------------------------------------------------------- a loaded program (afterglow run)
+SQUARE_ASM = """; a square from (100, 100) to (900, 900), then the next frame
+start:  MOVE_ABS 100, 100
+        LINE_REL 800, 0
+        LINE_REL 0, 800
+        LINE_REL -800, 0
+        LINE_REL 0, -800
+        END_FRAME
+        JUMP start
+"""
+
+
+def test_a_loaded_program_is_traced_once_and_its_cells_written_once():
+    """``load``: the firmware runs the display file from its address to END_FRAME and the address
+    drivers write each of its cells once; with no refresh the cells stay."""
+    from tools.asm import assemble
+
+    m = Machine(device="plasma")
+    t0 = m.time_ns
+    m.load(assemble(SQUARE_ASM), 0)
+    # the square's edges: columns 50..450 on rows (1023-100)//2 = 461 and (1023-900)//2 = 61
+    cells = 4 * 400
+    assert m.crt.busy_until_ns - t0 == cells * WRITE_NS
+    m.run_frames(10)
+    lit = m.crt.cells()
+    assert lit.sum() == cells
+    assert lit[461, 50:451].all() and lit[61, 50:451].all() and lit[61:462, 50].all() and lit[61:462, 450].all()
+    assert m.crt.cells_written == cells                                 # 10 frames later: no rewrite
+
+
+def test_loading_another_program_erases_only_the_cells_it_does_not_share():
+    from tools.asm import assemble
+
+    m = Machine(device="plasma")
+    m.load(assemble(SQUARE_ASM), 0)
+    _idle(m)
+    # the same square without its top edge: the top's cells are erased, the rest stay
+    m.load(assemble(SQUARE_ASM.replace("LINE_REL -800, 0", "MOVE_REL -800, 0")), 0)
+    _idle(m)
+    lit = m.crt.cells()
+    assert not lit[61, 51:450].any() and lit[461, 50:451].all()
+    assert m.crt.cells_erased == 399                                    # the top edge but its two corners

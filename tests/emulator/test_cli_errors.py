@@ -136,7 +136,7 @@ start:  SET_INTENSITY 7
 """
 
 
-@pytest.mark.parametrize("device", ["random-scan", "dvst", "raster"])
+@pytest.mark.parametrize("device", ["random-scan", "dvst", "raster", "plasma", "drum", "shift-register"])
 def test_run_loads_an_assembled_display_file_on_a_device(tmp_path, device):
     """``afterglow run`` takes the assembler's text or its .bin; the square's left edge shows."""
     from PIL import Image
