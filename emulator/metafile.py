@@ -1,13 +1,14 @@
 """Replay a GKS metafile into an emulated machine (``afterglow play FILE.gksm --device D``).
 
 A metafile (``emulator.gks.metafile``; written by a workstation of category MO) holds the
-COMMAND payloads GKS sent, each with the host time it was sent at.  ``play_metafile`` gives
+COMMAND payloads GKS sent, each with its simulated time (when it reaches a workstation over
+the MO's line; a version 1 file: the host's wall clock).  ``play_metafile`` gives
 them to the workstation firmware's interpreter in-process (``firmware.interpreter``), the
 way ``emulator.workstation`` gives it what arrives over a line, and applies them at the
 machine's refresh sync: the display file is the one a live session on a line would build,
 word for word, on whatever device the machine is.
 
-Times: item ``k`` recorded at ``t_k`` ns after the MO opened is given to the firmware at
+Times: item ``k`` recorded at ``t_k`` ns of simulated time is given to the firmware at
 simulated time ``start + t_k / speed`` (``speed=None`` is 1.0, the recorded speed);
 ``speed=math.inf`` gives every item at once (as fast as possible, in batches of
 ``firmware.interpreter.MAX_PENDING``).  The machine is run on to each item's time.

@@ -12,12 +12,18 @@ replays a metafile straight into an emulated ``Machine``.
 
 The file (little-endian; the table is ``metafile_markdown()``, copied into docs/gks.md)::
 
-    header  8-byte magic b"AGKSM\\r\\n\\x1a", u16 version (1), u16 ws_id of the MO, u32 CRC-32
+    header  8-byte magic b"AGKSM\\r\\n\\x1a", u16 version (2), u16 ws_id of the MO, u32 baud, u32 CRC-32
     item    u32 n, u64 time_ns, n bytes COMMAND payload, u32 CRC-32 over n, time_ns and payload
 
-Times are the host's wall clock (``time.monotonic_ns``) since the MO was opened: the host
-has no simulated clock (the emulator's belongs to the workstation); a replay maps them to
-simulated time.  The CRC of every item finds corruption at its item; a reader raises
+Times (version 2) are simulated: item k's time is the instant its last byte reaches a
+workstation over a serial line of ``baud`` bits per second (the MO's; default
+``METAFILE_BAUD``, 10 bits a byte), when every item goes as its own COMMAND frame
+(payload + ``FRAME_OVERHEAD_BYTES``) back to back from the MO's opening.  Nothing in them
+comes from a clock of the host: the same session gives the same file, byte for byte, and a
+replay at the recorded speed gives the items to the firmware when a line would have.  The
+program's own pauses (the host's wall clock) are not in them.  Version 1 files (times of
+the host's wall clock since the MO opened, a 16-byte header) are still read; a replay maps
+their times the same way.  The CRC of every item finds corruption at its item; a reader raises
 ``MetafileError`` (GKS 163) naming the item (1-based) and its byte offset after it has
 given every good item before it.  Nothing here is written from what arrives over a line:
 a metafile is written only by the host program that opened the MO.
@@ -25,7 +31,6 @@ a metafile is written only by the host program that opened the MO.
 from __future__ import annotations
 
 import struct
-import time
 import zlib
 from typing import NamedTuple
 
@@ -39,19 +44,26 @@ F = P.FunctionId
 WS_TYPE_MO = 3001              # GKS workstation category MO (not a device of the registry)
 WS_TYPE_MI = 3002              # GKS workstation category MI
 MAGIC = b"AGKSM\r\n\x1a"        # the \r\n and ^Z catch a text-mode copy, as PNG's signature does
-VERSION = 1
-HEADER = struct.Struct("<8sHHI")          # magic, version, ws_id, CRC-32 of the first 12 bytes
+VERSION = 2
+READ_VERSIONS = (1, 2)                    # version 1: wall-clock times, no baud field
+HEADER_START = struct.Struct("<8sHH")     # magic, version, ws_id: the same in every version
+HEADER = struct.Struct("<8sHHII")         # version 2: ... baud, CRC-32 of the first 16 bytes
+HEADER_V1 = struct.Struct("<8sHHI")       # version 1: magic, version, ws_id, CRC-32 of the first 12 bytes
+METAFILE_BAUD = 9600                      # the line an MO stamps its items' times at (bits per second)
 ITEM_HEAD = struct.Struct("<IQ")          # payload length, time (ns)
 ITEM_CRC = struct.Struct("<I")
 USER_ITEM_TYPES = range(0xF000, 0x10000)  # WRITE ITEM TO GKSM's item types: no function id is among them
 MAX_ITEM_BYTES = 1 << 20                  # a longer length field is a corrupted item (COMMANDs are smaller)
 # what the table says, row by row (metafile_markdown)
 _HEADER_ROWS = (("0", "8", "magic `41 47 4B 53 4D 0D 0A 1A` (`AGKSM\\r\\n\\x1a`)"),
-                ("8", "2", f"version ({VERSION})"),
+                ("8", "2", f"version ({VERSION}; version 1 is still read)"),
                 ("10", "2", "workstation identifier of the MO that wrote it"),
-                ("12", "4", "CRC-32 (zlib.crc32) of bytes 0..11"))
+                ("12", "4", f"baud: the line the times are stamped at, bits per second (default {METAFILE_BAUD})"),
+                ("16", "4", "CRC-32 (zlib.crc32) of bytes 0..15"))
 _ITEM_ROWS = (("0", "4", "n: length of the item's data (at most %d)" % MAX_ITEM_BYTES),
-              ("4", "8", "time: ns of the host's wall clock (`time.monotonic_ns`) since the MO was opened"),
+              ("4", "8", "time: simulated ns from the MO's opening to when the item's last byte reaches a "
+                         "workstation over a line of `baud` (10 bits a byte; each item a COMMAND frame of n + "
+                         f"{P.FRAME_OVERHEAD_BYTES} bytes, back to back)"),
               ("12", "n", "data: the call's COMMAND payload as the wire carries it (u16 function id + arguments, "
                           "`firmware.protocol`); the item type is its function id"),
               ("12+n", "4", "CRC-32 (zlib.crc32) of bytes 0..11+n of the item"))
@@ -69,7 +81,9 @@ def metafile_markdown() -> str:
     lines += ["", "The items of a session: OPEN WORKSTATION (the MO's identifier, connection 0, type 1), the "
                   "attributes set before it was opened, then every call GKS sent it, in call order, up to "
                   "CLOSE WORKSTATION. A user item (WRITE ITEM TO GKSM) has a type "
-                  "0xF000..0xFFFF in place of the function id, then the program's data; a replay skips it.", ""]
+                  "0xF000..0xFFFF in place of the function id, then the program's data; a replay skips it.", "",
+              f"Version 1 (still read): a {HEADER_V1.size}-byte header (magic, version 1, workstation identifier, "
+              "CRC-32 of bytes 0..11), the same items, times of the host's wall clock since the MO opened.", ""]
     return "\n".join(lines)
 
 
@@ -99,9 +113,15 @@ class Item(NamedTuple):
         return int.from_bytes(self.payload[:2], "little") if len(self.payload) >= 2 else -1
 
 
-def encode_header(ws_id: int) -> bytes:
-    head = struct.pack("<8sHH", MAGIC, VERSION, int(ws_id))
+def encode_header(ws_id: int, baud: int = METAFILE_BAUD) -> bytes:
+    head = struct.pack("<8sHHI", MAGIC, VERSION, int(ws_id), int(baud))
     return head + ITEM_CRC.pack(zlib.crc32(head))
+
+
+def line_time_ns(line_bytes: int, baud: int) -> int:
+    """Simulated ns for ``line_bytes`` bytes to cross a line of ``baud`` bits per second (10 bits a
+    byte: start, 8 data, stop), in whole ns, rounded down (exact integers: no float drift)."""
+    return int(line_bytes) * 10 * 1_000_000_000 // int(baud)
 
 
 def encode_item(time_ns: int, payload: bytes) -> bytes:
@@ -126,17 +146,29 @@ class MetafileReader:
                 raise MetafileError(self.path, 0, 0, f"cannot read it: {e.strerror or e}", number=26,
                                     function="OPEN WORKSTATION") from None
         self.data = bytes(data)
-        if len(self.data) < HEADER.size:
-            self._bad_header(f"{len(self.data)} bytes: shorter than the {HEADER.size}-byte header")
-        magic, version, ws_id, crc = HEADER.unpack_from(self.data)
+        if len(self.data) < HEADER_START.size:
+            self._bad_header(f"{len(self.data)} bytes: shorter than a header")
+        magic, version, ws_id = HEADER_START.unpack_from(self.data)
         if magic != MAGIC:
             self._bad_header(f"not an Afterglow GKS metafile (magic {magic!r}, expected {MAGIC!r})")
-        if zlib.crc32(self.data[:12]) != crc:
+        if version not in READ_VERSIONS:
+            self._bad_header(f"version {version}; this GKS reads versions "
+                             f"{', '.join(str(v) for v in READ_VERSIONS)}")
+        head = HEADER if version == 2 else HEADER_V1
+        if len(self.data) < head.size:
+            self._bad_header(f"{len(self.data)} bytes: shorter than the {head.size}-byte header of version {version}")
+        if version == 2:
+            _, _, _, baud, crc = HEADER.unpack_from(self.data)
+        else:
+            (_, _, _, crc), baud = HEADER_V1.unpack_from(self.data), None
+        if zlib.crc32(self.data[:head.size - 4]) != crc:
             self._bad_header("the header's CRC does not match: the file is corrupted")
-        if version != VERSION:
-            self._bad_header(f"version {version}; this GKS reads version {VERSION}")
+        if baud is not None and baud == 0:
+            self._bad_header("baud 0: a version 2 header names the line its times are stamped at")
         self.version, self.ws_id = version, ws_id
-        self.pos = HEADER.size
+        self.baud = baud                  # None: version 1, whose times are the host's wall clock
+        self.simulated_times = version >= 2
+        self.pos = head.size
         self.index = 0                    # items read so far
 
     def _bad_header(self, why: str):
@@ -217,20 +249,21 @@ class MetafileOutput(LinelessWorkstation):
     is_metafile = True
     refusal_number = 31
 
-    def __init__(self, ws_id: int, path: str, clock=time.monotonic_ns):
+    def __init__(self, ws_id: int, path: str, baud: int = METAFILE_BAUD):
         super().__init__(ws_id, path, WS_TYPE_MO)
+        if isinstance(baud, bool) or not isinstance(baud, int) or not 50 <= baud <= 4_000_000:
+            raise GKSError(26, "OPEN WORKSTATION", f"metafile line rate {baud!r}: give 50..4,000,000 bits per second")
         self.path = path
         self.active = False
         self.creates = _Discard()
         self.items_written = 0
-        self._clock = clock
+        self.baud = int(baud)
+        self.line_bytes = 0              # bytes the items so far take on the line (the simulated clock)
         try:
             self._file = open(path, "wb")
         except OSError as e:
             raise GKSError(26, "OPEN WORKSTATION", f"cannot write the metafile {path!r}: {e.strerror or e}") from None
-        self._t0 = clock()
-        self._last = 0
-        self._write(encode_header(ws_id))
+        self._write(encode_header(ws_id, self.baud))
         # the MO's own OPEN WORKSTATION, as type 1 (any Afterglow workstation): a replay opens with it
         self.send(P.encode_command(F.OPEN_WORKSTATION, ws_id, 0, 1), int(F.OPEN_WORKSTATION))
 
@@ -243,10 +276,14 @@ class MetafileOutput(LinelessWorkstation):
             self.dead = str(e)
             raise GKSError(303, "WRITE ITEM TO GKSM", f"{self.path}: {e.strerror or e}") from None
 
+    @property
+    def time_ns(self) -> int:
+        """The MO's simulated clock: when the last item written reaches a workstation on its line."""
+        return line_time_ns(self.line_bytes, self.baud)
+
     def send(self, payload: bytes, fid: int) -> int:
-        t = max(self._last, int(self._clock() - self._t0))      # never backwards
-        self._last = t
-        self._write(encode_item(t, payload))
+        self.line_bytes += len(payload) + P.FRAME_OVERHEAD_BYTES
+        self._write(encode_item(self.time_ns, payload))
         self.items_written += 1
         return self.items_written - 1
 

@@ -327,3 +327,71 @@ def test_afterglow_play_replays_a_metafile_on_another_device(tmp_path, capsys):
         main(["play", str(cut), "--device", "dvst", "--speed", "0", "--screenshot", str(tmp_path / "c.png")])
     err = capsys.readouterr().err
     assert exc.value.code == 2 and "error:" in err and "item" in err
+
+
+# ---------------------------------------------------------------- simulated timestamps (version 2)
+def _mo_only(path, frames=3):
+    """The session recorded on an MO alone (no line, nothing emulated)."""
+    g = gks.GKS()
+    g.open_gks()
+    g.open_workstation(2, str(path), gks.MO)
+    g.activate_workstation(2)
+    _session(g, frames)
+    g.deactivate_workstation(2)
+    g.close_workstation(2)
+    g.close_gks()
+
+
+def test_times_are_simulated_line_times_and_the_same_session_gives_the_same_bytes(tmp_path):
+    """Item k's time is when its last byte reaches a workstation over the MO's 9600-baud line:
+    10 bits a byte, each item a COMMAND frame (payload + framing), back to back."""
+    a, b = tmp_path / "a.gksm", tmp_path / "b.gksm"
+    _mo_only(a)
+    _mo_only(b)
+    assert a.read_bytes() == b.read_bytes()                  # no clock of the host in it
+    reader = M.MetafileReader(a)
+    assert reader.version == 2 and reader.baud == M.METAFILE_BAUD == 9600 and reader.simulated_times
+    line = 0
+    for item in reader:
+        line += len(item.payload) + P.FRAME_OVERHEAD_BYTES
+        assert item.time_ns == line * 10 * 10**9 // 9600
+    # e.g. the first item, OPEN WORKSTATION (8-byte payload + 14): 22 bytes, 22.9 ms at 9600 baud
+    first = gks.read_metafile(a)[0]
+    assert first.time_ns == 22_916_666
+    assert line > 1000                                       # more than a second of line time
+
+
+def test_a_replay_at_recorded_speed_runs_the_simulated_clock_to_the_last_items_time(tmp_path):
+    path = tmp_path / "s.gksm"
+    _mo_only(path, frames=2)
+    items = gks.read_metafile(path)
+    m = Machine(device="random-scan", width=64, height=64)
+    result = play_metafile(path, m)
+    last = items[-1].time_ns
+    # the last item is given at its recorded time, applied at the next refresh sync
+    assert last <= result.end_ns - result.start_ns <= last + m.refresh_period_ns
+    half = Machine(device="random-scan", width=64, height=64)
+    r2 = play_metafile(path, half, speed=2.0)
+    assert last // 2 <= r2.end_ns - r2.start_ns <= last // 2 + half.refresh_period_ns
+
+
+def test_a_version_1_metafile_is_still_read_and_replayed(tmp_path):
+    """Version 1 (a 16-byte header, wall-clock times): the same items, replayed the same way."""
+    v2 = tmp_path / "v2.gksm"
+    _mo_only(v2, frames=1)
+    r = M.MetafileReader(v2)
+    head = struct.pack("<8sHH", M.MAGIC, 1, r.ws_id)
+    v1 = tmp_path / "v1.gksm"
+    v1.write_bytes(head + struct.pack("<I", zlib.crc32(head)) + r.data[M.HEADER.size:])
+    old = M.MetafileReader(v1)
+    assert old.version == 1 and old.baud is None and not old.simulated_times
+    assert [i.payload for i in old] == [i.payload for i in M.MetafileReader(v2)]
+    a, b = Machine(device="dvst"), Machine(device="dvst")
+    play_metafile(v1, a, speed=math.inf)
+    play_metafile(v2, b, speed=math.inf)
+    assert np.array_equal(display_file(a)[0], display_file(b)[0])
+    bad = tmp_path / "bad.gksm"                              # a version 2 header cut short
+    bad.write_bytes(v2.read_bytes()[:14])
+    with pytest.raises(gks.GKSError) as e:
+        M.MetafileReader(bad)
+    assert e.value.number == 26 and "20-byte header of version 2" in e.value.detail
