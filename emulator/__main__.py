@@ -6,7 +6,8 @@
     python -m emulator serve [--device D] [--listen socket://127.0.0.1:7010 | emu://NAME | --pty]
                              [--protocol gks|tek] [--baud N] [--headless|--window]
     python -m emulator run PROG.asm|PROG.bin [--device D] [--frames N] [--screenshot PATH] [--record PATH]
-    python -m emulator play FILE --device dvst --protocol tek [--baud N] [--headless] [--screenshot PATH]
+    python -m emulator play FILE.gksm [--device D] [--speed X] [--headless|--window [--frames N]] [--screenshot PATH]
+    python -m emulator play FILE --device dvst --protocol tek [--baud N] [--headless|--window] [--screenshot PATH]
     python -m emulator trace PROG.asm [--device D] [--from-ns A] [--to-ns B] -o OUT.vcd
     python -m emulator --version
 
@@ -246,20 +247,54 @@ def _is_metafile(path: str) -> bool:
         return f.read(len(MAGIC)) == MAGIC
 
 
+def _play_window(player, machine_or_display, finished, args, name: str = "play") -> None:
+    """Replay in the window: its pacing (x1 real time, the keys' speeds, pause) moves simulated
+    time and ``player.step`` hands the file over as it comes due.  With ``--frames N`` the window
+    closes N refresh periods after the replay has ended (else when it is closed)."""
+    from emulator.window import Window, display_available
+
+    if not display_available():
+        raise ValueError("--window needs a display (DISPLAY or WAYLAND_DISPLAY, or an SDL video driver "
+                         "other than dummy); use --headless for a PNG")
+    shown = machine_or_display
+    state = {"end_ns": None}
+
+    def until(win) -> bool:
+        if args.frames is None or not finished():
+            return False
+        if state["end_ns"] is None:
+            state["end_ns"] = shown.time_ns + args.frames * shown.refresh_period_ns
+        return shown.time_ns >= state["end_ns"]
+
+    win = Window([shown], names=[name], runners=[player.step])
+    try:
+        win.run(until=until)
+    finally:
+        win.close()
+
+
 def _play_metafile(args, progress) -> int:
     """``afterglow play session.gksm --device D``: a recorded GKS session replayed on any device."""
     import math
 
     from emulator import gks
     from emulator.images import save_image
-    from emulator.metafile import play_metafile
+    from emulator.metafile import MetafilePlayer
 
     if args.device is None:
         args.device = "random-scan"
     machine = machine_from_args(args)
     speed = math.inf if args.speed == 0 else args.speed
     try:
-        result = play_metafile(args.file, machine, speed=speed, progress=progress)
+        player = MetafilePlayer(args.file, machine, speed=speed, progress=None if args.window else progress)
+        if args.window:
+            _play_window(player, machine, lambda: player.finished, args, name=f"play {args.device}")
+            if player.error is not None:
+                player.error.replayed = player.result
+                raise player.error
+            result = player.result
+        else:
+            result = player.run()
     except gks.MetafileError as exc:
         if progress is not None:
             print()
@@ -294,17 +329,11 @@ def _play(args) -> int:
         raise ValueError(f"a Tektronix stream plays on a storage tube (--device dvst), not on {args.device}")
 
     term = TekTerminal(baud=args.baud)
-    if args.window and not args.headless:
+    if args.window:
         from emulator.tek_terminal import TekDisplay, TekPlayer
-        from emulator.window import Window
 
         player = TekPlayer(args.file, term)
-        win = Window([TekDisplay(term)], names=["play"], runners=[player.step])
-        try:
-            while win.running:
-                win.frame()
-        finally:
-            win.close()
+        _play_window(player, TekDisplay(term), lambda: player.done >= player.total and term.backlog_ns <= 0, args)
         if args.screenshot:
             term.screenshot(args.screenshot)
     else:
@@ -474,8 +503,14 @@ def build_parser() -> argparse.ArgumentParser:
     play.add_argument("--protocol", default="tek", choices=("tek",))
     play.add_argument("--baud", type=_int_in(50, 4_000_000, "--baud"), default=None,
                       help="emulated line speed (e.g. 9600); default unlimited")
-    play.add_argument("--headless", action="store_true", help="no window (always accepted)")
-    play.add_argument("--window", action="store_true", help="show the terminal drawing in a window")
+    pmode = play.add_mutually_exclusive_group()
+    pmode.add_argument("--headless", action="store_true", help="no window (the default; always accepted)")
+    pmode.add_argument("--window", action="store_true",
+                       help="replay in the window, paced by it (x1 real time; its keys change the speed); "
+                            "exit 2 if there is no display")
+    play.add_argument("--frames", type=_int_in(0, 1_000_000, "--frames"), default=None,
+                      help="with --window: close it this many refresh periods after the replay ends "
+                           "(default: when it is closed)")
     play.add_argument("--screenshot", default="afterglow-play.png", type=_picture_path,
                       help="the picture to write; its extension chooses the format (default afterglow-play.png)")
     play.set_defaults(func=_play)

@@ -165,3 +165,34 @@ def test_run_refuses_a_broken_program_in_one_line(capsys, tmp_path):
     odd = tmp_path / "odd.bin"
     odd.write_bytes(b"\x01\x02\x03")
     assert "whole 16-bit words" in _refused(capsys, "run", str(odd), "--screenshot", str(tmp_path / "a.png"))
+
+
+def test_play_window_draws_a_tek_stream_and_closes_after_frames(tmp_path, monkeypatch):
+    """``play box.tek --window --frames N``: the stream is drawn as the window's time passes; once
+    it is all on the tube the window closes N refresh periods later and the screenshot is taken."""
+    from emulator import window as W
+    from emulator.png import read_png
+    from firmware.tek import encode_address
+
+    monkeypatch.setattr(W, "display_available", lambda: True)     # SDL's dummy driver stands in
+    box = [(400, 400), (3600, 400), (3600, 2800), (400, 2800), (400, 400)]
+    data, prev = bytearray(b"\x1b\x0c\x1d"), None
+    for p in box:
+        data += encode_address(*p, prev)
+        prev = p
+    f = tmp_path / "box.tek"
+    f.write_bytes(bytes(data) + b"\x1f")
+    png = tmp_path / "box.png"
+    assert main(["play", str(f), "--device", "dvst", "--window", "--frames", "2", "--screenshot", str(png)]) == 0
+    img = read_png(png)
+    assert img[(3119 - 400) // 4, 500, 1] > img[300, 500, 1] + 40          # the box's bottom edge is lit
+
+
+def test_play_window_without_a_display_says_so(capsys, tmp_path, monkeypatch):
+    from emulator import window as W
+
+    monkeypatch.setattr(W, "display_available", lambda: False)
+    f = tmp_path / "x.tek"
+    f.write_bytes(b"\x1d")
+    assert "--window needs a display" in _refused(capsys, "play", str(f), "--window",
+                                                  "--screenshot", str(tmp_path / "a.png"))

@@ -395,3 +395,53 @@ def test_a_version_1_metafile_is_still_read_and_replayed(tmp_path):
     with pytest.raises(gks.GKSError) as e:
         M.MetafileReader(bad)
     assert e.value.number == 26 and "20-byte header of version 2" in e.value.detail
+
+
+# ---------------------------------------------------------------- in the window
+def test_in_the_window_each_item_is_given_when_its_recorded_time_comes(tmp_path):
+    """The player is the window's runner: each window frame moves simulated time (here 1/60 s a
+    frame, headless) and the items recorded by then, and only those, have reached the firmware."""
+    from emulator.metafile import MetafilePlayer
+    from emulator.window import Window
+
+    path = tmp_path / "w.gksm"
+    _mo_only(path, frames=3)
+    times = [i.time_ns for i in gks.read_metafile(path)]
+    m = Machine(device="random-scan", width=64, height=64)
+    player = MetafilePlayer(path, m)
+    win = Window([m], runners=[player.step], headless=True, size=(640, 400))
+    try:
+        seen = []
+        while not player.finished:
+            win.frame(1 / 60)
+            given = sum(t <= m.time_ns - player.result.start_ns for t in times)
+            seen.append(player.result.items)
+            assert player.result.items == given
+        assert len(set(seen)) > 3                   # the replay was spread over many frames
+    finally:
+        win.close()
+    live = Machine(device="random-scan", width=64, height=64)
+    play_metafile(path, live, speed=math.inf)
+    assert np.array_equal(display_file(live)[0], display_file(m)[0])
+
+
+def test_afterglow_play_window_replays_a_metafile_and_closes_after_frames(tmp_path, capsys, monkeypatch):
+    from emulator import window as W
+    from emulator.__main__ import main
+
+    monkeypatch.setattr(W, "display_available", lambda: True)     # SDL's dummy driver stands in
+    recorded, path = _record(tmp_path, "raster")
+    shot = tmp_path / "win.png"
+    assert main(["play", str(path), "--window", "--frames", "3", "--speed", "0", "--device", "random-scan",
+                 "--size", "64", "--screenshot", str(shot)]) == 0
+    assert shot.exists() and "items" in capsys.readouterr().err
+    cut = tmp_path / "cut.gksm"
+    cut.write_bytes(path.read_bytes()[:-7])
+    with pytest.raises(SystemExit) as exc:
+        main(["play", str(cut), "--window", "--frames", "1", "--speed", "0", "--screenshot", str(tmp_path / "c.png")])
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and "error:" in err and "item" in err
+    monkeypatch.setattr(W, "display_available", lambda: False)
+    with pytest.raises(SystemExit) as exc:
+        main(["play", str(path), "--window", "--screenshot", str(tmp_path / "d.png")])
+    assert exc.value.code == 2 and "--window needs a display" in capsys.readouterr().err
