@@ -91,11 +91,12 @@ def _path_points(path):
     return [(round(x), round(1023 - y)) for x, y in zip(xy[0::2], xy[1::2])]
 
 
-def test_the_host_asks_the_workstation_for_its_svg_and_it_matches_the_display_file(tmp_path):
+@pytest.mark.parametrize("device", ["random-scan", "raster", "plasma"])
+def test_the_host_asks_the_workstation_for_its_svg_and_it_matches_the_display_file(tmp_path, device):
     from firmware.protocol.functions import SVG_CHUNK_BYTES
     from tests.served import served_workstation
 
-    g, machine, server = served_workstation(prefix="svg-host")
+    g, machine, server = served_workstation(device, prefix="svg-host")
     g.create_segment(3)
     g.polyline([0.1, 0.5, 0.9], [0.1, 0.9, 0.1])
     g.close_segment()
@@ -138,4 +139,29 @@ def test_export_svg_from_the_host_refuses_a_metafile_workstation_and_a_non_svg_p
         g.export_svg(7, tmp_path / "y.svg")                          # not open
     assert e.value.number == 25
     assert not (tmp_path / "y.svg").exists()
+    g.emergency_close_gks()
+
+
+def test_export_svg_on_the_wire_reads_within_one_snapshot_and_refuses_an_offset_past_it():
+    """EXPORT SVG (194): offset 0 takes the snapshot; an offset past its end is 2000; a negative
+    one is refused by the table's rule at either end."""
+    from firmware import protocol as P
+    from firmware.protocol.functions import SVG_CHUNK_BYTES
+    from tests.served import served_workstation
+
+    F = P.FunctionId
+    g, machine, server = served_workstation(prefix="svg-wire")
+    g.polyline(np.linspace(0.1, 0.9, 300), np.linspace(0.2, 0.8, 300) ** 2)
+    ws = g._ws[1]
+    first = ws.call(F.EXPORT_SVG, 1, 0)
+    total, chunk = first.values
+    assert first.status == 0 and len(chunk) == SVG_CHUNK_BYTES < total
+    g.polyline([0.0, 1.0], [0.5, 0.5])                  # a change after the snapshot ...
+    later = ws.call(F.EXPORT_SVG, 1, SVG_CHUNK_BYTES)
+    assert later.values[0] == total                    # ... is not in it: the snapshot stands
+    past = ws.call(F.EXPORT_SVG, 1, total + 1)
+    assert past.status == 2000 and "snapshot" in past.detail
+    with pytest.raises(gks.GKSError) as e:
+        g._check(F.EXPORT_SVG, 1, -1)
+    assert e.value.number == 2000
     g.emergency_close_gks()
