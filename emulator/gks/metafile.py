@@ -15,13 +15,18 @@ The file (little-endian; the table is ``metafile_markdown()``, copied into docs/
     header  8-byte magic b"AGKSM\\r\\n\\x1a", u16 version (2), u16 ws_id of the MO, u32 baud, u32 CRC-32
     item    u32 n, u64 time_ns, n bytes COMMAND payload, u32 CRC-32 over n, time_ns and payload
 
-Times (version 2) are simulated: item k's time is the instant its last byte reaches a
-workstation over a serial line of ``baud`` bits per second (the MO's; default
-``METAFILE_BAUD``, 10 bits a byte), when every item goes as its own COMMAND frame
-(payload + ``FRAME_OVERHEAD_BYTES``) back to back from the MO's opening.  Nothing in them
-comes from a clock of the host: the same session gives the same file, byte for byte, and a
-replay at the recorded speed gives the items to the firmware when a line would have.  The
-program's own pauses (the host's wall clock) are not in them.  Version 1 files (times of
+Times (version 2) are simulated, from the MO's opening.  Each item takes the time its bytes
+need on a serial line of ``baud`` bits per second (the MO's; default ``METAFILE_BAUD``, 10
+bits a byte; every item its own COMMAND frame, payload + ``FRAME_OVERHEAD_BYTES``): its time
+is the previous item's plus that.  An MO opened beside a workstation on a line also follows
+that workstation's simulated clock (INQUIRE SIMULATED TIME, asked when the MO opens and,
+after each UPDATE WORKSTATION of it, when the next item comes): the first item after an
+update is stamped no earlier than the workstation's time then, so the pauses of a program
+that the workstation lived through (an animation's frames, paced by a served
+workstation's real-time clock) are in the file, one round trip a frame.
+Nothing in the times comes from a clock of the host: an MO alone gives the same file, byte
+for byte, for the same session, and so does an MO beside a workstation whose clock is
+deterministic (an in-process ``emu://`` one stepped by the host's waits).  Version 1 files (times of
 the host's wall clock since the MO opened, a 16-byte header) are still read; a replay maps
 their times the same way.  The CRC of every item finds corruption at its item; a reader raises
 ``MetafileError`` (GKS 163) naming the item (1-based) and its byte offset after it has
@@ -61,9 +66,11 @@ _HEADER_ROWS = (("0", "8", "magic `41 47 4B 53 4D 0D 0A 1A` (`AGKSM\\r\\n\\x1a`)
                 ("12", "4", f"baud: the line the times are stamped at, bits per second (default {METAFILE_BAUD})"),
                 ("16", "4", "CRC-32 (zlib.crc32) of bytes 0..15"))
 _ITEM_ROWS = (("0", "4", "n: length of the item's data (at most %d)" % MAX_ITEM_BYTES),
-              ("4", "8", "time: simulated ns from the MO's opening to when the item's last byte reaches a "
-                         "workstation over a line of `baud` (10 bits a byte; each item a COMMAND frame of n + "
-                         f"{P.FRAME_OVERHEAD_BYTES} bytes, back to back)"),
+              ("4", "8", "time: simulated ns since the MO opened: the previous item's time plus this item's "
+                         "time on a line of `baud` (10 bits a byte; a COMMAND frame of n + "
+                         f"{P.FRAME_OVERHEAD_BYTES} bytes); beside a workstation on a line, the first item after "
+                         "each UPDATE WORKSTATION of it no earlier than that workstation's clock "
+                         "(INQUIRE SIMULATED TIME) then"),
               ("12", "n", "data: the call's COMMAND payload as the wire carries it (u16 function id + arguments, "
                           "`firmware.protocol`); the item type is its function id"),
               ("12+n", "4", "CRC-32 (zlib.crc32) of bytes 0..11+n of the item"))
@@ -258,7 +265,11 @@ class MetafileOutput(LinelessWorkstation):
         self.creates = _Discard()
         self.items_written = 0
         self.baud = int(baud)
-        self.line_bytes = 0              # bytes the items so far take on the line (the simulated clock)
+        self.line_bytes = 0              # bytes the items so far take on the line
+        self._time_ns = 0                # the simulated clock: the last item's time
+        self.source = None               # (workstation, its clock when the MO opened) it follows, or None
+        self.clock = None                # callable: the source's clock since the MO opened (set by GKS)
+        self.stale = False               # the source was updated: ask its clock at the next item
         try:
             self._file = open(path, "wb")
         except OSError as e:
@@ -278,12 +289,22 @@ class MetafileOutput(LinelessWorkstation):
 
     @property
     def time_ns(self) -> int:
-        """The MO's simulated clock: when the last item written reaches a workstation on its line."""
-        return line_time_ns(self.line_bytes, self.baud)
+        """The MO's simulated clock (ns since it opened): the last item's time."""
+        return self._time_ns
+
+    def follow(self, source_ns: int) -> None:
+        """The workstation it follows was at ``source_ns`` since the MO opened: later items come
+        no earlier (the clock never goes back)."""
+        self._time_ns = max(self._time_ns, int(source_ns))
 
     def send(self, payload: bytes, fid: int) -> int:
+        if self.stale and self.clock is not None:
+            self.stale = False
+            self.follow(self.clock())
+        before = line_time_ns(self.line_bytes, self.baud)
         self.line_bytes += len(payload) + P.FRAME_OVERHEAD_BYTES
-        self._write(encode_item(self.time_ns, payload))
+        self._time_ns += line_time_ns(self.line_bytes, self.baud) - before     # exact: no rounding drift
+        self._write(encode_item(self._time_ns, payload))
         self.items_written += 1
         return self.items_written - 1
 
@@ -345,7 +366,53 @@ def _ws_arg_index(fid: int) -> int | None:
 
 
 class Metafiles:
-    """GET ITEM TYPE FROM GKSM, READ ITEM FROM GKSM, INTERPRET ITEM (a mixin of ``GKS``)."""
+    """GET ITEM TYPE FROM GKSM, READ ITEM FROM GKSM, INTERPRET ITEM (a mixin of ``GKS``), and the
+    simulated clock an MO follows."""
+
+    # ------------------------------------------------------------------ the MO's clock
+    def inquire_simulated_time(self, ws_id: int | None = None) -> int:
+        """Afterglow: workstation ``ws_id``'s simulated clock (ns) when it ran this inquiry (after
+        everything sent to it before)."""
+        ws = self._inquiry_ws(F.INQUIRE_SIMULATED_TIME, ws_id)
+        seconds, ns = self._ask(ws, F.INQUIRE_SIMULATED_TIME, ws.ws_id)
+        return int(seconds) * 1_000_000_000 + int(ns)
+
+    def _clock_workstation(self):
+        """The first open workstation on a line (not the WISS, not a metafile), or None."""
+        return next((w for w in self._ws.values() if not w.is_wiss and not w.is_metafile), None)
+
+    def open_workstation(self, ws_id, connection, *args, **kwargs) -> None:
+        super().open_workstation(ws_id, connection, *args, **kwargs)
+        ws = self._ws.get(ws_id if isinstance(ws_id, int) else -1)
+        if isinstance(ws, MetafileOutput):
+            src = self._clock_workstation()
+            if src is not None:                  # the MO follows that workstation's clock from now
+                ws.source = (src, self.inquire_simulated_time(src.ws_id))
+                ws.clock = lambda mo=ws: self._source_clock(mo)
+
+    def _source_clock(self, mo: MetafileOutput) -> int:
+        """The source's clock since the MO opened, asked in the middle of a call GKS is sending: the
+        reply alone is read (the workstation's earlier errors stay for the next synchronising call);
+        a workstation closed or out of reach leaves the MO on its line clock (0: no lift)."""
+        src, t0 = mo.source
+        if self._ws.get(src.ws_id) is not src:           # closed since
+            mo.clock = None
+            return 0
+        try:
+            reply = src.call(F.INQUIRE_SIMULATED_TIME, src.ws_id)
+        except GKSError:                                 # its line failed: its own calls report that
+            mo.clock = None
+            return 0
+        if reply.status:
+            return 0
+        seconds, ns = reply.values
+        return int(seconds) * 1_000_000_000 + int(ns) - t0
+
+    def update_workstation(self, ws_id, *args, **kwargs) -> None:
+        super().update_workstation(ws_id, *args, **kwargs)
+        for mo in self._ws.values():
+            if isinstance(mo, MetafileOutput) and mo.source is not None and mo.source[0].ws_id == ws_id:
+                mo.stale = True                          # the next item asks the clock: when drawing goes on
 
     def _mi(self, ws_id, fn: str) -> MetafileInput:
         self._any_open(fn)

@@ -384,6 +384,7 @@ class Interpreter(Attributes, InputDevices, LightPen, TextLayout, Primitives, Th
             F.INQUIRE_SEGMENT_STORAGE: lambda ws: (store.free_words, store.memory.size - store.refresh_words),
             F.INQUIRE_PIXEL: self._inquire_pixel,
             F.EXPORT_SVG: self._export_svg,
+            F.INQUIRE_SIMULATED_TIME: lambda ws: divmod(self._now(), 1_000_000_000),
             F.SET_INTENSITY: self._set_intensity,
         }
         for cls in (LOCATOR, STROKE, VALUATOR, CHOICE, STRING):      # input (firmware.interpreter.input)

@@ -302,7 +302,7 @@ _f(193, "INJECT INPUT", "ws_id:h input_class:B device:h at_s:i at_ns:i trigger:B
        _A(900, lambda ws, cls, dev, s, ns, *rest: not 0 <= ns < 1_000_000_000,
           "at_ns {4}: the nanoseconds within the second at_s, 0..999999999", "at_ns < 1e9")))
 
-# -- Afterglow export, 194 (issue 15; one block): EXPORT SVG, the visible segments as an SVG
+# -- Afterglow export and record, 194 and 191 (issue 15; one block). EXPORT SVG, the visible segments as an SVG
 # document that the workstation makes from its display file (what its display processor traces:
 # vectors with their line styles, colours and intensities, dots, character strokes).  One reply
 # carries at most SVG_CHUNK_BYTES of it: offset 0 takes a new snapshot of the picture (at most
@@ -313,6 +313,10 @@ SVG_CHUNK_BYTES = 3072
 MAX_SVG_BYTES = 16 << 20
 _f(194, "EXPORT SVG", "ws_id:h offset:i", "total_bytes:i data:y", st=_WS, rules=(
     _A(2000, lambda ws, offset: offset < 0, "offset {1}: a byte offset into the SVG is >= 0", "offset >= 0"),))
+# INQUIRE SIMULATED TIME, 191 (the last inquiry id: inquiries keep to 128..191): the workstation's
+# simulated clock (s, ns) when it runs the call.  An MO recording beside a workstation stamps its
+# items with that clock (emulator.gks.metafile).
+_f(191, "INQUIRE SIMULATED TIME", "ws_id:h", "seconds:i nanoseconds:i", st=_WS)
 
 # Afterglow 3-D functions, 200..209 (issue 13; GKS-3D-like, ISO 8805 names where it has them):
 # the workstation's 3-D state (view matrix, projection, lights, material, shading, hidden-surface

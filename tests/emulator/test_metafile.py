@@ -445,3 +445,49 @@ def test_afterglow_play_window_replays_a_metafile_and_closes_after_frames(tmp_pa
     with pytest.raises(SystemExit) as exc:
         main(["play", str(path), "--window", "--screenshot", str(tmp_path / "d.png")])
     assert exc.value.code == 2 and "--window needs a display" in capsys.readouterr().err
+
+
+def test_an_mo_beside_a_workstation_follows_its_simulated_clock_at_each_update(tmp_path):
+    """An animation: a frame, UPDATE WORKSTATION, and the workstation lives 0.5 s of simulated time
+    before the next frame.  The MO asks the workstation's clock at each update, so the frames'
+    items are half a second apart in the file, and a replay gives them at those times."""
+    path = tmp_path / "anim.gksm"
+
+    def record(p):
+        m = Machine(device="random-scan", width=64, height=64)
+        url = f"emu://meta-anim-{next(_names)}"
+        server = WorkstationServer(m, open_channel(url))
+        g = gks.GKS()
+        g.open_gks()
+        g.open_workstation(1, url, idle=lambda: server.step(1_000_000), timeout_s=5)
+        g.open_workstation(2, str(p), gks.MO)
+        g.activate_workstation(1)
+        g.activate_workstation(2)
+        for k in range(3):
+            g.create_segment(k + 1)
+            g.polyline([0.1, 0.9], [0.1 + 0.2 * k, 0.5])
+            g.close_segment()
+            g.update_workstation(1)
+            server.step(500_000_000)               # the workstation lives half a second
+        for ws in (2, 1):
+            g.deactivate_workstation(ws)
+            g.close_workstation(ws)
+        g.close_gks()
+        return m
+
+    live = record(path)
+    items = gks.read_metafile(path)
+    creates = [i.time_ns for i in items if i.item_type == F.CREATE_SEGMENT]
+    assert len(creates) == 3
+    # frame k starts after the workstation has lived k half-seconds (its clock, not the line's);
+    # the line's time of a frame's items is small beside the pause
+    assert all(t >= k * 500_000_000 for k, t in enumerate(creates)), creates
+    gaps = np.diff(creates)
+    assert (gaps > 400_000_000).all() and (gaps < 700_000_000).all(), gaps
+    again = tmp_path / "again.gksm"
+    record(again)
+    assert again.read_bytes() == path.read_bytes()          # a deterministic workstation: the same file
+    replay = Machine(device="dvst")
+    result = play_metafile(path, replay)
+    assert result.end_ns - result.start_ns >= creates[-1]
+    assert np.array_equal(display_file(live)[0], display_file(replay)[0])
