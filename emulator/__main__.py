@@ -313,6 +313,9 @@ def _play_metafile(args, progress) -> int:
 def _play(args) -> int:
     from emulator.tek_terminal import TekTerminal, play_file
 
+    if args.frames is not None and not args.window:
+        raise ValueError("--frames says when the window closes: give it with --window")
+
     # a progress line on a terminal (quiet when stdout is not one: a pipe, a file, a test)
     tty = sys.stdout.isatty()
 

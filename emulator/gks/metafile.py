@@ -383,7 +383,7 @@ class Metafiles:
 
     def open_workstation(self, ws_id, connection, *args, **kwargs) -> None:
         super().open_workstation(ws_id, connection, *args, **kwargs)
-        ws = self._ws.get(ws_id if isinstance(ws_id, int) else -1)
+        ws = self._ws.get(int(ws_id))                     # opened: its identifier is valid
         if isinstance(ws, MetafileOutput):
             src = self._clock_workstation()
             if src is not None:                  # the MO follows that workstation's clock from now

@@ -196,3 +196,9 @@ def test_play_window_without_a_display_says_so(capsys, tmp_path, monkeypatch):
     f.write_bytes(b"\x1d")
     assert "--window needs a display" in _refused(capsys, "play", str(f), "--window",
                                                   "--screenshot", str(tmp_path / "a.png"))
+
+
+def test_play_frames_without_a_window_is_refused(capsys, tmp_path):
+    f = tmp_path / "x.tek"
+    f.write_bytes(b"\x1d")
+    assert "with --window" in _refused(capsys, "play", str(f), "--frames", "3", "--screenshot", str(tmp_path / "a.png"))
