@@ -7,7 +7,7 @@
                              [--protocol gks|tek] [--baud N] [--headless|--window]
     python -m emulator run PROG.asm|PROG.bin [--device D] [--frames N] [--screenshot PATH] [--record PATH]
     python -m emulator play FILE.gksm [--device D] [--speed X] [--headless|--window [--frames N]] [--screenshot PATH]
-    python -m emulator play FILE --device dvst --protocol tek [--baud N] [--headless|--window] [--screenshot PATH]
+    python -m emulator play FILE.tek --device dvst [--baud N] [--headless|--window [--frames N]] [--screenshot PATH]
     python -m emulator trace PROG.asm [--device D] [--from-ns A] [--to-ns B] -o OUT.vcd
     python -m emulator --version
 
