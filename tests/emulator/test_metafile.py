@@ -469,6 +469,8 @@ def test_an_mo_beside_a_workstation_follows_its_simulated_clock_at_each_update(t
             g.close_segment()
             g.update_workstation(1)
             server.step(500_000_000)               # the workstation lives half a second
+        t = g.inquire_simulated_time(1)                # INQUIRE SIMULATED TIME: the workstation's clock
+        assert 1_500_000_000 <= t <= m.time_ns
         for ws in (2, 1):
             g.deactivate_workstation(ws)
             g.close_workstation(ws)
