@@ -507,7 +507,7 @@ def build_parser() -> argparse.ArgumentParser:
     play.add_argument("--baud", type=_int_in(50, 4_000_000, "--baud"), default=None,
                       help="emulated line speed (e.g. 9600); default unlimited")
     pmode = play.add_mutually_exclusive_group()
-    pmode.add_argument("--headless", action="store_true", help="no window (the default; always accepted)")
+    pmode.add_argument("--headless", action="store_true", help="no window (the default)")
     pmode.add_argument("--window", action="store_true",
                        help="replay in the window, paced by it (x1 real time; its keys change the speed); "
                             "exit 2 if there is no display")
