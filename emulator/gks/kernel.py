@@ -660,7 +660,7 @@ class Kernel:
         linetype = self._int(fn, linetype, "linetype")
         self._check(F.SET_LINETYPE, linetype)
         if not -32768 <= linetype <= 32767:
-            raise GKSError(63, fn, f"linetype {linetype}")
+            raise GKSError(64, fn, f"linetype {linetype}")
         self._send_attr(F.SET_LINETYPE, linetype)
 
     def set_linewidth_scale_factor(self, scale: float) -> None:

@@ -6,12 +6,9 @@ handler here checks only what is this workstation's own (its value ranges).
 """
 from __future__ import annotations
 
-import numpy as np
-
 from firmware import isa
 from firmware.gks_errors import GKSError
 from firmware.interpreter.common import FIRMWARE_FAULT, MAX_UNIT
-
 
 class Attributes:
     """The interpreter's attribute handlers (a mixin).  The ISO 7942 checks (62 linetype 0,
@@ -80,13 +77,6 @@ class Attributes:
         if level >= isa.INTENSITY_LEVELS:
             raise GKSError(FIRMWARE_FAULT, "SET INTENSITY", f"level {level} outside 0..{isa.INTENSITY_LEVELS - 1}")
         self.intensity = level
-
-    def _representation(self, kind: str, args: tuple) -> None:
-        index = args[0]
-        if len(self.representations) >= 1024 and (kind, index) not in self.representations:
-            raise GKSError(300, f"SET {kind.upper()} REPRESENTATION", "bundle table full (1024 entries)")
-        self.representations[(kind, index)] = tuple(
-            a.copy() if isinstance(a, np.ndarray) else a for a in args[1:])
 
     def _set_colour_representation(self, ws_id: int, index: int, r: float, g: float, b: float) -> None:
         self.colour_table[index] = (r, g, b)

@@ -11,6 +11,8 @@ from firmware import protocol as P
 from firmware.gks_errors import GKSError
 from firmware.interpreter.at_point import primitives_at
 from firmware.interpreter.attributes import Attributes
+from firmware.interpreter.description import Description
+from firmware.interpreter.inquiries import WorkstationInquiries
 from firmware.interpreter.input import (
     CHOICE, INITIALISE, LOCATOR, PICK, REQUESTS, SAMPLE, SET_MODE, STRING, STROKE, VALUATOR, InputDevices,
 )
@@ -32,7 +34,7 @@ WS_TYPE_ANY = 1
 PIXEL_RADIUS_UNITS = 2.0               # INQUIRE PIXEL on a vector display: half a beam spot or so
 
 
-class Interpreter(Attributes, InputDevices, LightPen, TextLayout, Primitives, ThreeD):
+class Interpreter(Attributes, WorkstationInquiries, InputDevices, LightPen, TextLayout, Primitives, ThreeD):
     """The firmware command interpreter of one workstation.
 
     ``Interpreter(machine)`` works on ``machine.display_file`` and applies batches
@@ -66,6 +68,8 @@ class Interpreter(Attributes, InputDevices, LightPen, TextLayout, Primitives, Th
         self._pixel_index = machine.pixel_index if machine is not None else (lambda x, y: None)
         # the light pen: the display processor's pen circuit (None: no pick device here)
         self._pen = pen
+        # the workstation description table (ISO 7942 6.6) of this machine
+        self.description = Description(self.device, machine, has_pen=pen is not None)
         self.pending: deque[bytes] = deque()
         self.commands_executed = 0
         self.errors_replied = 0
@@ -105,7 +109,8 @@ class Interpreter(Attributes, InputDevices, LightPen, TextLayout, Primitives, Th
         self.asf = (1,) * 13
         self.colour_table: dict[int, tuple[float, float, float]] = {}
         self.representations: dict[tuple[str, int], tuple] = {}
-        self.deferral = (0, 0)
+        self.reset_bundles()                   # the predefined bundles (firmware.interpreter.description)
+        self.deferral = self.description.default_deferral()
         self._registers: dict[int, _Registers] = {}
         # the pick device's state (ISO 7942 workstation state list): REQUEST mode, echo on,
         # initial measure NOPICK; pen detections before the last INITIALISE PICK do not count
@@ -395,6 +400,7 @@ class Interpreter(Attributes, InputDevices, LightPen, TextLayout, Primitives, Th
         h[F.INJECT_INPUT] = self._inject_input
         h[F.INQUIRE_NUMBER_OF_AVAILABLE_LOGICAL_INPUT_DEVICES] = \
             lambda ws: (1, 1, 1, 1, 1 if self._pen is not None else 0, 1)
+        h.update(self.inquiry_handlers())             # description table, state list (inquiries.py)
         h.update(self.three_d_handlers())             # 3-D (firmware.interpreter.three_d)
         return h
 

@@ -55,12 +55,13 @@ CLASS_OF_REQUEST = {fid: c for c, fid in REQUEST.items()}
 class LogicalDevice:
     """One logical input device's state (ISO 7942 workstation state list: mode, echo, initial value)."""
 
-    __slots__ = ("cls", "mode", "echo", "echo_type", "initial", "measure", "low", "high")
+    __slots__ = ("cls", "mode", "echo", "echo_type", "initial", "measure", "low", "high", "transformation")
 
     def __init__(self, cls: int):
         self.cls = cls
         self.mode, self.echo, self.echo_type = P.REQUEST_MODE, 1, 1
         self.low, self.high = 0.0, 1.0
+        self.transformation = 0               # the initial position's normalisation transformation
         self.initial = {LOCATOR: (0.5, 0.5), STROKE: (), VALUATOR: 0.5, CHOICE: (P.STATUS_NOPICK, 0),
                         STRING: ""}.get(cls)
         self.measure = self.initial
@@ -128,6 +129,8 @@ class InputDevices:
             echo_type = args[-1] if cls != VALUATOR else args[1]
             if echo_type != 1:
                 raise GKSError(ECHO_TYPE_NOT_SUPPORTED, title, f"echo type {echo_type}: this workstation has 1")
+            if cls in (LOCATOR, STROKE):
+                d.transformation = int(args[0])
             if cls == LOCATOR:
                 d.initial = (float(args[1]), float(args[2]))
             elif cls == STROKE:

@@ -80,19 +80,20 @@ class Primitives:
 
         if fid == F.POLYLINE:
             pts = self.ndc_to_units(args[0])
-            linetype = self.linetype if self.linetype in LINETYPES else 1
-            registers(self.polyline_colour)
-            code.polyline(pts, linetype=linetype)
+            linetype = self.effective("linetype")       # individual, or the bundle's (its ASF)
+            registers(self.effective("polyline_colour"))
+            code.polyline(pts, linetype=linetype if linetype in LINETYPES else 1)
         elif fid == F.POLYMARKER:
             pts = self.ndc_to_units(args[0])
-            marker = self.marker_type if self.marker_type in MARKER_TYPES else 3
-            size = DEFAULT_MARKER_SIZE_UNITS * self.marker_size_scale
-            registers(self.polymarker_colour)
+            marker = self.effective("marker_type")
+            marker = marker if marker in MARKER_TYPES else 3
+            size = DEFAULT_MARKER_SIZE_UNITS * self.effective("marker_size_scale")
+            registers(self.effective("polymarker_colour"))
             code.polymarker(pts, marker_type=marker, size_units=min(size, float(TUBE_UNITS)))
         elif fid == F.TEXT:
             x, y, text = args
             size, left, base, _, _ = self.text_layout(x, y, text)
-            registers(self.text_colour)
+            registers(self.effective("text_colour"))
             scale = chargen.CHAR_SCALES[size]
             corner = base - chargen.BASELINE * scale
             ux, uy = self.char_up
@@ -104,9 +105,10 @@ class Primitives:
                 code.polylines(self.rotated_text_strokes(x, y, left, corner, text, scale))
         elif fid == F.FILL_AREA:
             pts = self.ndc_to_units(args[0])
-            style = self.fill_style if self.fill_style in (0, 1, 3) else 0
-            hatch = self.fill_style_index if self.fill_style_index in HATCH_STYLES else 1
-            registers(self.fill_colour)
+            style, hatch = self.effective("fill_style"), self.effective("fill_style_index")
+            style = style if style in (0, 1, 3) else 0
+            hatch = hatch if hatch in HATCH_STYLES else 1
+            registers(self.effective("fill_colour"))
             code.fill_area(pts, interior_style=style, hatch_style=hatch)
         elif fid == F.GENERALIZED_DRAWING_PRIMITIVE:
             # GDP (ISO 7942 5.3): circles, arcs and cubic Beziers on the display processor's curve
@@ -114,8 +116,9 @@ class Primitives:
             gdp_id, pts_ndc, raw = args
             pts = self.ndc_to_units(pts_ndc).astype(np.float64)
             data = gdp.unpack_data(raw)
-            linetype = self.linetype if self.linetype in LINETYPES else 1
-            registers(self.polyline_colour)
+            linetype = self.effective("linetype")
+            linetype = linetype if linetype in LINETYPES else 1
+            registers(self.effective("polyline_colour"))
             if not gdp.on_curve_hardware(gdp_id, len(pts)):
                 raise GKSError(104, P.FUNCTIONS[fid].title, f"GDP {gdp_id} {gdp.GDP_NAMES.get(gdp_id, '?')} is "
                                "evaluated by the host library (emulator.curves) and sent as polylines")

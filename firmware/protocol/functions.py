@@ -129,15 +129,15 @@ _f(16, "CELL ARRAY", "px:f py:f qx:f qy:f colour_indices:A", st=_OUT, rules=(
 _f(17, "GENERALIZED DRAWING PRIMITIVE", "gdp_id:i points:P data:y", st=_OUT)
 # -- output attributes
 _f(18, "SET POLYLINE INDEX", "index:h", st=_ANY, rules=(_A(60, lambda i: i < 1, "bundle index {0}", "index >= 1"),))
-_f(19, "SET LINETYPE", "linetype:h", st=_ANY, rules=(_A(62, lambda t: t == 0, "linetype 0", "linetype != 0"),))
+_f(19, "SET LINETYPE", "linetype:h", st=_ANY, rules=(_A(63, lambda t: t == 0, "linetype 0", "linetype != 0"),))
 _f(20, "SET LINEWIDTH SCALE FACTOR", "scale:f", st=_ANY, rules=(_A(65, lambda s: s < 0, "scale {0}", "scale >= 0"),))
 _f(21, "SET POLYLINE COLOUR INDEX", "colour_index:h", st=_ANY, rules=R.colour_index(0))
-_f(22, "SET POLYMARKER INDEX", "index:h", st=_ANY, rules=(_A(64, lambda i: i < 1, "bundle index {0}", "index >= 1"),))
+_f(22, "SET POLYMARKER INDEX", "index:h", st=_ANY, rules=(_A(66, lambda i: i < 1, "bundle index {0}", "index >= 1"),))
 _f(23, "SET MARKER TYPE", "marker_type:h", st=_ANY, rules=(
     _A(69, lambda t: t == 0, "marker type 0", "marker type != 0"),))
 _f(24, "SET MARKER SIZE SCALE FACTOR", "scale:f", st=_ANY, rules=(_A(71, lambda s: s < 0, "scale {0}", "scale >= 0"),))
 _f(25, "SET POLYMARKER COLOUR INDEX", "colour_index:h", st=_ANY, rules=R.colour_index(0))
-_f(26, "SET TEXT INDEX", "index:h", st=_ANY, rules=(_A(68, lambda i: i < 1, "bundle index {0}", "index >= 1"),))
+_f(26, "SET TEXT INDEX", "index:h", st=_ANY, rules=(_A(72, lambda i: i < 1, "bundle index {0}", "index >= 1"),))
 _f(27, "SET TEXT FONT AND PRECISION", "font:h precision:B", st=_ANY, rules=(   # 0 STRING, 1 CHAR, 2 STROKE
     _A(75, lambda f, p: f == 0, "font 0", "font != 0"),))
 _f(28, "SET CHARACTER EXPANSION FACTOR", "factor:f", st=_ANY, rules=(
@@ -172,9 +172,9 @@ def _representation(error: int, colour: int | None = None) -> tuple:
 _f(43, "SET POLYLINE REPRESENTATION", "ws_id:h index:h linetype:h width_scale:f colour_index:h", st=_WS,
    rules=_representation(60, 4))
 _f(44, "SET POLYMARKER REPRESENTATION", "ws_id:h index:h marker_type:h size_scale:f colour_index:h", st=_WS,
-   rules=_representation(64, 4))
+   rules=_representation(66, 4))
 _f(45, "SET TEXT REPRESENTATION",
-   "ws_id:h index:h font:h precision:B expansion:f spacing:f colour_index:h", st=_WS, rules=_representation(68, 6))
+   "ws_id:h index:h font:h precision:B expansion:f spacing:f colour_index:h", st=_WS, rules=_representation(72, 6))
 _f(46, "SET FILL AREA REPRESENTATION", "ws_id:h index:h style:B style_index:h colour_index:h", st=_WS,
    rules=_representation(80, 4))
 _f(47, "SET PATTERN REPRESENTATION", "ws_id:h index:h colour_indices:A", st=_WS, rules=_representation(85))
@@ -416,6 +416,91 @@ _f(140, "INQUIRE SEGMENT STORAGE", "ws_id:h", "free_words:i total_words:i", st=_
 _f(141, "INQUIRE PIXEL", "ws_id:h x:f y:f", "colour_index:h", st=_WS)
 _f(142, "INQUIRE NUMBER OF AVAILABLE LOGICAL INPUT DEVICES", "ws_id:h",
    "locator:h stroke:h valuator:h choice:h pick:h string:h", st=_WS)
+
+# The workstation description table (ISO 7942 6.6): properties of the device, answered by its firmware
+# (firmware.interpreter.description).  The first argument is a workstation type: 1 (any Afterglow
+# workstation) or the device's own (else 22); the host asks an open workstation of that type.
+_WST = (_A(22, lambda t, *rest: t < 1, "workstation type {0}", "valid workstation type"),)
+_f(143, "INQUIRE WORKSTATION CATEGORY", "ws_type:h", "category:B", st=_ANY, rules=_WST)  # 0 OUTPUT .. 5 MI
+_f(144, "INQUIRE WORKSTATION CLASSIFICATION", "ws_type:h", "classification:B", st=_ANY, rules=_WST)  # 0 VECTOR
+_f(145, "INQUIRE POLYLINE FACILITIES", "ws_type:h",
+   "linetypes:I widths:h nominal_width:f min_width:f max_width:f predefined:h", st=_ANY, rules=_WST)
+_f(146, "INQUIRE POLYMARKER FACILITIES", "ws_type:h",
+   "marker_types:I sizes:h nominal_size:f min_size:f max_size:f predefined:h", st=_ANY, rules=_WST)
+_f(147, "INQUIRE TEXT FACILITIES", "ws_type:h",
+   "fonts:I precisions:I heights:h min_height:f max_height:f expansions:h min_expansion:f max_expansion:f "
+   "predefined:h", st=_ANY, rules=_WST)
+_f(148, "INQUIRE FILL AREA FACILITIES", "ws_type:h", "interior_styles:I hatch_styles:I predefined:h", st=_ANY,
+   rules=_WST)
+_f(149, "INQUIRE PATTERN FACILITIES", "ws_type:h", "predefined:h", st=_ANY, rules=_WST)
+_f(150, "INQUIRE COLOUR FACILITIES", "ws_type:h", "colours:i colour_available:B predefined:h", st=_ANY,
+   rules=_WST)
+_PREDEF = (_A(22, lambda t, *rest: t < 1, "workstation type {0}", "valid workstation type"),)
+_f(151, "INQUIRE PREDEFINED POLYLINE REPRESENTATION", "ws_type:h index:h", "linetype:h width_scale:f colour_index:h",
+   st=_ANY, rules=_PREDEF + (_A(60, lambda t, i: i < 1, "bundle index {1}", "index >= 1"),))
+_f(152, "INQUIRE PREDEFINED POLYMARKER REPRESENTATION", "ws_type:h index:h",
+   "marker_type:h size_scale:f colour_index:h", st=_ANY,
+   rules=_PREDEF + (_A(66, lambda t, i: i < 1, "bundle index {1}", "index >= 1"),))
+_f(153, "INQUIRE PREDEFINED TEXT REPRESENTATION", "ws_type:h index:h",
+   "font:h precision:B expansion:f spacing:f colour_index:h", st=_ANY,
+   rules=_PREDEF + (_A(72, lambda t, i: i < 1, "bundle index {1}", "index >= 1"),))
+_f(154, "INQUIRE PREDEFINED FILL AREA REPRESENTATION", "ws_type:h index:h", "style:B style_index:h colour_index:h",
+   st=_ANY, rules=_PREDEF + (_A(80, lambda t, i: i < 1, "bundle index {1}", "index >= 1"),))
+_f(155, "INQUIRE PREDEFINED PATTERN REPRESENTATION", "ws_type:h index:h", "colour_indices:A", st=_ANY,
+   rules=_PREDEF + (_A(85, lambda t, i: i < 1, "pattern index {1}", "index >= 1"),))
+_f(156, "INQUIRE PREDEFINED COLOUR REPRESENTATION", "ws_type:h colour_index:h", "red:f green:f blue:f", st=_ANY,
+   rules=_PREDEF + (_A(92, lambda t, i: i < 0, "colour index {1}", "colour index >= 0"),))
+_f(157, "INQUIRE MAXIMUM LENGTH OF WORKSTATION STATE TABLES", "ws_type:h",
+   "polyline:h polymarker:h text:h fill_area:h pattern:h colour:h", st=_ANY, rules=_WST)
+_f(158, "INQUIRE NUMBER OF SEGMENT PRIORITIES SUPPORTED", "ws_type:h", "priorities:h", st=_ANY, rules=_WST)
+_f(159, "INQUIRE DYNAMIC MODIFICATION OF SEGMENT ATTRIBUTES", "ws_type:h",   # each 0 IRG, 1 IMM
+   "transformation:B visible_to_invisible:B invisible_to_visible:B highlighting:B priority:B adding:B "
+   "deletion:B", st=_ANY, rules=_WST)
+_f(160, "INQUIRE DYNAMIC MODIFICATION OF WORKSTATION ATTRIBUTES", "ws_type:h",
+   "polyline:B polymarker:B text:B fill_area:B pattern:B colour:B ws_transformation:B", st=_ANY, rules=_WST)
+_f(161, "INQUIRE DEFAULT DEFERRAL STATE VALUES", "ws_type:h", "deferral_mode:B implicit_regeneration_mode:B",
+   st=_ANY, rules=_WST)
+_ECHO_AREA = " echo_xmin:f echo_xmax:f echo_ymin:f echo_ymax:f"
+_DEFAULT_DEV = (_A(22, lambda t, *rest: t < 1, "workstation type {0}", "valid workstation type"),
+                _A(140, lambda t, d: d < 1, "input device number {1}", "device number >= 1"))
+_f(162, "INQUIRE DEFAULT LOCATOR DEVICE DATA", "ws_type:h device:h", "x:f y:f echo_types:I" + _ECHO_AREA,
+   st=_ANY, rules=_DEFAULT_DEV)
+_f(163, "INQUIRE DEFAULT STROKE DEVICE DATA", "ws_type:h device:h", "buffer:h echo_types:I" + _ECHO_AREA,
+   st=_ANY, rules=_DEFAULT_DEV)
+_f(164, "INQUIRE DEFAULT VALUATOR DEVICE DATA", "ws_type:h device:h",
+   "value:f echo_types:I" + _ECHO_AREA + " low:f high:f", st=_ANY, rules=_DEFAULT_DEV)
+_f(165, "INQUIRE DEFAULT CHOICE DEVICE DATA", "ws_type:h device:h", "choices:h echo_types:I" + _ECHO_AREA,
+   st=_ANY, rules=_DEFAULT_DEV)
+_f(166, "INQUIRE DEFAULT PICK DEVICE DATA", "ws_type:h device:h", "echo_types:I" + _ECHO_AREA,
+   st=_ANY, rules=_DEFAULT_DEV)
+_f(167, "INQUIRE DEFAULT STRING DEVICE DATA", "ws_type:h device:h", "buffer:h echo_types:I" + _ECHO_AREA,
+   st=_ANY, rules=_DEFAULT_DEV)
+# The workstation state list (ISO 7942 6.5) as the workstation keeps it.
+_f(168, "INQUIRE WORKSTATION TRANSFORMATION", "ws_id:h",   # update state 0 NOTPENDING, 1 PENDING
+   "update_state:B " + " ".join(f"{w}_{c}:f" for w in ("req_window", "cur_window", "req_viewport", "cur_viewport")
+                                for c in ("xmin", "xmax", "ymin", "ymax")), st=_WS)
+_f(169, "INQUIRE WORKSTATION DEFERRAL AND UPDATE STATES", "ws_id:h",
+   "deferral_mode:B implicit_regeneration_mode:B display_empty:B new_frame:B", st=_WS)   # 0 NOTEMPTY 1 EMPTY
+_f(170, "INQUIRE LIST OF BUNDLE INDICES", "ws_id:h table:B", "indices:I", st=_WS, rules=(   # Afterglow: one
+    _A(2000, lambda ws, t: t > 5, "table {1}: 0 polyline, 1 polymarker, 2 text, 3 fill area, 4 pattern, "
+       "5 colour", "table 0..5"),))                                                          # for the six lists
+_TYPE = (_A(2000, lambda ws, i, t: t > 1, "type of returned values {2}: give 0 SET or 1 REALIZED", "0 SET, 1 REALIZED"),)
+_f(171, "INQUIRE POLYLINE REPRESENTATION", "ws_id:h index:h type:B", "linetype:h width_scale:f colour_index:h",
+   st=_WS, rules=(_A(60, lambda ws, i, t: i < 1, "bundle index {1}", "index >= 1"),) + _TYPE)
+_f(172, "INQUIRE POLYMARKER REPRESENTATION", "ws_id:h index:h type:B", "marker_type:h size_scale:f colour_index:h",
+   st=_WS, rules=(_A(66, lambda ws, i, t: i < 1, "bundle index {1}", "index >= 1"),) + _TYPE)
+_f(173, "INQUIRE TEXT REPRESENTATION", "ws_id:h index:h type:B",
+   "font:h precision:B expansion:f spacing:f colour_index:h",
+   st=_WS, rules=(_A(72, lambda ws, i, t: i < 1, "bundle index {1}", "index >= 1"),) + _TYPE)
+_f(174, "INQUIRE FILL AREA REPRESENTATION", "ws_id:h index:h type:B", "style:B style_index:h colour_index:h",
+   st=_WS, rules=(_A(80, lambda ws, i, t: i < 1, "bundle index {1}", "index >= 1"),) + _TYPE)
+_f(175, "INQUIRE PATTERN REPRESENTATION", "ws_id:h index:h type:B", "colour_indices:A",
+   st=_WS, rules=(_A(85, lambda ws, i, t: i < 1, "pattern index {1}", "index >= 1"),) + _TYPE)
+_f(176, "INQUIRE LOGICAL INPUT DEVICE STATE", "ws_id:h input_class:B device:h",   # Afterglow: one for the six
+   "mode:B echo:B echo_type:h transformation:h x:f y:f value:f low:f high:f status:B choice:h segment:i pick_id:i points:P text:s"
+   + _ECHO_AREA, st=_WS, rules=(
+       _A(2000, lambda ws, c, d: not 1 <= c <= 6, "input class {1}: give 1 LOCATOR .. 6 STRING", "class 1..6"),
+       _A(140, lambda ws, c, d: d < 1, "input device number {2}", "device number >= 1")))
 
 del _k, _cls, _res
 
