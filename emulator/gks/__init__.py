@@ -44,6 +44,8 @@ from __future__ import annotations
 from emulator.gks.clipping import (  # noqa: F401
     SMALL_POINTS, _rect_inside, clip_polygon, clip_polyline, clip_polyline_vectorised,
 )
+from emulator.gks import description  # noqa: F401  (gks.description.L2B ...)
+from emulator.gks.description import Descriptions, DeviceState, IndividualAttributes, PrimitiveAttributes  # noqa: F401
 from emulator.gks.generated import add_table_functions
 from emulator.gks.input import Input
 from emulator.gks.inquiry import Inquiry
@@ -67,7 +69,7 @@ __all__ = ["GKS", "GKSError", "MESSAGES", "MO", "MI", "MetafileError", "read_met
            "REQUEST", "SAMPLE", "EVENT", "NOECHO", "ECHO", "NONE", "OK", "NOPICK"]
 
 
-class GKS(Metafiles, ThreeD, Segments, Input, Inquiry, Kernel):
+class GKS(Metafiles, ThreeD, Segments, Input, Descriptions, Inquiry, Kernel):
     """One GKS state (the module-level functions use a default instance)."""
 
 

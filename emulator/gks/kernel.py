@@ -76,6 +76,8 @@ class _WorkstationTypes(Mapping):
 
 WS_TYPES = _WorkstationTypes()
 
+# the GKS description table's workstation maximum numbers (INQUIRE WORKSTATION MAXIMUM NUMBERS)
+MAX_OPEN_WORKSTATIONS = MAX_ACTIVE_WORKSTATIONS = MAX_ASSOCIATED_WORKSTATIONS = 16
 POINTS_PER_COMMAND = P.max_points("P")
 IDENTITY_MATRIX = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0))
 _POLYLINE, _POLYMARKER, _FILL_AREA = int(F.POLYLINE), int(F.POLYMARKER), int(F.FILL_AREA)
@@ -278,6 +280,9 @@ class Kernel:
         a quiet session sends a keep-alive every ``keepalive_s`` seconds."""
         fn = F.OPEN_WORKSTATION.title
         self._check(F.OPEN_WORKSTATION, ws_id, 0, ws_type)
+        if len(self._ws) >= MAX_OPEN_WORKSTATIONS:
+            raise GKSError(42, fn, f"{len(self._ws)} workstations are open (at most {MAX_OPEN_WORKSTATIONS}): "
+                                   "close one first")
         if (not isinstance(connection, str) or not connection) and ws_type != WISS:
             raise GKSError(21, fn, f"connection identifier {connection!r}: give a pyserial URL or device path")
         if isinstance(ws_type, bool) or not isinstance(ws_type, (int, np.integer)) or not 0 < ws_type < 32768:
@@ -336,6 +341,9 @@ class Kernel:
     def activate_workstation(self, ws_id: int) -> None:
         self._check(F.ACTIVATE_WORKSTATION, ws_id)
         ws = self._ws[int(ws_id)]
+        if sum(w.active for w in self._ws.values()) >= MAX_ACTIVE_WORKSTATIONS:
+            raise GKSError(43, F.ACTIVATE_WORKSTATION.title, f"{MAX_ACTIVE_WORKSTATIONS} workstations are active: "
+                                                             "deactivate one first")
         ws.send(P.encode_command(F.ACTIVATE_WORKSTATION, ws.ws_id), F.ACTIVATE_WORKSTATION)
         ws.active = True
         self._state = WSAC
@@ -361,13 +369,19 @@ class Kernel:
         self._check(F.REDRAW_ALL_SEGMENTS_ON_WORKSTATION, ws_id)
         ws = self._ws[int(ws_id)]
         ws.send(P.encode_command(F.REDRAW_ALL_SEGMENTS_ON_WORKSTATION, ws.ws_id), F.REDRAW_ALL_SEGMENTS_ON_WORKSTATION)
+        if getattr(ws, "new_frame", False):        # a representation changed (emulator.gks.description)
+            self._regenerate(ws)
         self._sync([ws])
 
     def update_workstation(self, ws_id: int, regeneration_flag: int = PERFORM) -> None:
-        """Send everything pending and wait for it to be on the display file (a synchronising call)."""
+        """Send everything pending and wait for it to be on the display file (a synchronising call).
+        With PERFORM, a workstation that owes a new frame (a bundle representation or the workstation
+        transformation changed since its segments were stored) regenerates them first."""
         flag = int(bool(regeneration_flag))
         self._check(F.UPDATE_WORKSTATION, ws_id, flag)
         ws = self._ws[int(ws_id)]
+        if flag and getattr(ws, "new_frame", False):
+            self._regenerate(ws)
         ws.send(P.encode_command(F.UPDATE_WORKSTATION, ws.ws_id, flag), F.UPDATE_WORKSTATION)
         self._sync([ws])
 
@@ -416,6 +430,7 @@ class Kernel:
         ws = self._ws[int(ws_id)]
         ws.ws_window = (float(xmin), float(xmax), float(ymin), float(ymax))
         ws.send(P.encode_command(F.SET_WORKSTATION_WINDOW, ws.ws_id, *ws.ws_window), F.SET_WORKSTATION_WINDOW)
+        self._owe_new_frame(ws)
 
     def set_workstation_viewport(self, ws_id: int, xmin, xmax, ymin, ymax) -> None:
         """Viewport in tube units (0..1023, the display space INQUIRE DISPLAY SPACE SIZE reports)."""
@@ -423,6 +438,12 @@ class Kernel:
         ws = self._ws[int(ws_id)]
         ws.send(self._encode(F.SET_WORKSTATION_VIEWPORT.title, F.SET_WORKSTATION_VIEWPORT, ws.ws_id,
                              float(xmin), float(xmax), float(ymin), float(ymax)), F.SET_WORKSTATION_VIEWPORT)
+        self._owe_new_frame(ws)
+
+    def _owe_new_frame(self, ws) -> None:
+        """The stored segments were drawn with an older workstation state: regenerate at the next update."""
+        if not (ws.is_wiss or ws.is_metafile) and any(ws.ws_id in on for on in self._segments.values()):
+            ws.new_frame = True
 
     def _to_ndc(self, points) -> np.ndarray:
         p = points if isinstance(points, np.ndarray) and points.dtype == np.float64 else None

@@ -63,13 +63,13 @@ PREDEFINED = {
 KINDS = tuple(PREDEFINED)
 
 
-def predefined_colours(device: str, entries: int) -> dict[int, tuple[float, float, float]]:
+def predefined_colours(device: str, entries: int, colour: bool) -> dict[int, tuple[float, float, float]]:
     """The predefined colour table: 0 background (black), 1 foreground (white), and on a colour
     device 2..7 red, green, blue, yellow, cyan, magenta (a beam-penetration tube: red, orange, yellow, green)."""
     out = {0: (0.0, 0.0, 0.0), 1: (1.0, 1.0, 1.0)}
     if device == "beam-penetration":
         out.update({2: (1.0, 0.0, 0.0), 3: (1.0, 0.5, 0.0), 4: (1.0, 1.0, 0.0), 5: (0.0, 1.0, 0.0)})
-    elif entries > 2:
+    elif colour and entries > 2:
         rgb = ((1, 0, 0), (0, 1, 0), (0, 0, 1), (1, 1, 0), (0, 1, 1), (1, 0, 1))
         out.update({2 + k: tuple(map(float, c)) for k, c in enumerate(rgb) if 2 + k < entries})
     return out
@@ -92,7 +92,8 @@ class Description:
             self.colours, self.colour_available = isa.INTENSITY_LEVELS, MONOCHROME   # intensities
         self.colour_table_length = min(MAX_COLOUR_INDEX + 1, self.colours if fb is not None else
                                        MAX_COLOUR_INDEX + 1)
-        self.predefined_colours = predefined_colours(device, self.colour_table_length)
+        self.predefined_colours = predefined_colours(device, self.colour_table_length,
+                                                     self.colour_available == COLOUR)
         self.has_pen = has_pen
         self.storage = device in STORAGE_DEVICES
 

@@ -139,7 +139,8 @@ _f(24, "SET MARKER SIZE SCALE FACTOR", "scale:f", st=_ANY, rules=(_A(71, lambda 
 _f(25, "SET POLYMARKER COLOUR INDEX", "colour_index:h", st=_ANY, rules=R.colour_index(0))
 _f(26, "SET TEXT INDEX", "index:h", st=_ANY, rules=(_A(72, lambda i: i < 1, "bundle index {0}", "index >= 1"),))
 _f(27, "SET TEXT FONT AND PRECISION", "font:h precision:B", st=_ANY, rules=(   # 0 STRING, 1 CHAR, 2 STROKE
-    _A(75, lambda f, p: f == 0, "font 0", "font != 0"),))
+    _A(75, lambda f, p: f == 0, "font 0", "font != 0"),
+    _A(2000, lambda f, p: p > 2, "precision {1}: give 0 STRING, 1 CHAR or 2 STROKE", "precision 0..2")))
 _f(28, "SET CHARACTER EXPANSION FACTOR", "factor:f", st=_ANY, rules=(
     _A(77, lambda f: f <= 0, "factor {0}", "factor > 0"),))
 _f(29, "SET CHARACTER SPACING", "spacing:f", st=_ANY)
@@ -147,7 +148,8 @@ _f(30, "SET TEXT COLOUR INDEX", "colour_index:h", st=_ANY, rules=R.colour_index(
 _f(31, "SET CHARACTER HEIGHT", "height:f", st=_ANY, rules=(_A(78, lambda h: h <= 0, "height {0}", "height > 0"),))
 _f(32, "SET CHARACTER UP VECTOR", "up_x:f up_y:f", st=_ANY, rules=(
     _A(79, lambda x, y: x == 0 and y == 0, "up vector (0, 0)", "a non-zero up vector"),))
-_f(33, "SET TEXT PATH", "path:B", st=_ANY)                               # 0 RIGHT, 1 LEFT, 2 UP, 3 DOWN
+_f(33, "SET TEXT PATH", "path:B", st=_ANY, rules=(                       # 0 RIGHT, 1 LEFT, 2 UP, 3 DOWN
+    _A(2000, lambda p: p > 3, "text path {0}: give 0 RIGHT, 1 LEFT, 2 UP or 3 DOWN", "path 0..3"),))
 _f(34, "SET TEXT ALIGNMENT", "horizontal:B vertical:B", st=_ANY)
 _f(35, "SET FILL AREA INDEX", "index:h", st=_ANY, rules=(_A(80, lambda i: i < 1, "bundle index {0}", "index >= 1"),))
 _f(36, "SET FILL AREA INTERIOR STYLE", "style:B", st=_ANY)               # 0 HOLLOW, 1 SOLID, 2 PATTERN, 3 HATCH
@@ -157,7 +159,9 @@ _f(38, "SET FILL AREA COLOUR INDEX", "colour_index:h", st=_ANY, rules=R.colour_i
 _f(39, "SET PATTERN SIZE", "size_x:f size_y:f", st=_ANY, rules=(
     _A(87, lambda x, y: x <= 0 or y <= 0, "size ({0}, {1})", "a positive size"),))
 _f(40, "SET PATTERN REFERENCE POINT", "x:f y:f", st=_ANY)
-_f(41, "SET ASPECT SOURCE FLAGS", " ".join(f"asf{k}:B" for k in range(1, 14)), st=_ANY)  # 0 BUNDLED 1 INDIVIDUAL
+_f(41, "SET ASPECT SOURCE FLAGS", " ".join(f"asf{k}:B" for k in range(1, 14)), st=_ANY, rules=(  # 0 BUNDLED
+    _A(2000, lambda *f: any(x > 1 for x in f), "aspect source flags {0}..: give 0 BUNDLED or 1 INDIVIDUAL each",
+       "each flag 0 or 1"),))                                                                  # 1 INDIVIDUAL
 _f(42, "SET PICK IDENTIFIER", "pick_id:i", st=_ANY, rules=(
     _A(97, lambda p: p < 0, "pick identifier {0}", "pick identifier >= 0"),))
 
