@@ -18,8 +18,9 @@ time s completes with the first trigger at a time >= s; in EVENT mode every trig
 event report (an EVENT frame to the host, in time order).
 
 Modes (ISO 7942 4.8.3): REQUEST (the default), SAMPLE, EVENT.  INITIALISE needs REQUEST mode
-(141), SAMPLE needs SAMPLE mode (142), REQUEST needs REQUEST mode (141); prompt and echo type 1
-only (144).  A REQUEST's reply is held, as REQUEST PICK's is, until its trigger or
+(141), SAMPLE needs SAMPLE mode (142), REQUEST needs REQUEST mode (141); prompt and echo type 1,
+and for LOCATOR also 2 crosshair, 3 tracking cross, 4 rubber band (else 144), drawn by the emulator's
+window over the picture while the device is active (``echo_overlay``, ``emulator.echo``).  A REQUEST's reply is held, as REQUEST PICK's is, until its trigger or
 ``request_timeout_ns`` (status NONE).
 """
 from __future__ import annotations
@@ -43,6 +44,8 @@ MAX_STROKE_POINTS = 256           # a stroke's buffer (ISO 7942: the input data 
 MAX_STRING = 255                  # a string's buffer
 MAX_TIMELINE = 4096               # injected input waiting for its time, per workstation
 MAX_EVENTS_OUT = 1024             # event reports not yet handed to the link
+MAX_UNITS = 1023                  # the tube face, 0..1023 units
+TRACKING_CROSS_UNITS = 24         # half the tracking cross (LOCATOR echo type 3)
 # the function ids of each class, in the table's order LOCATOR STROKE VALUATOR CHOICE PICK STRING
 INITIALISE = {c: int(F.INITIALISE_LOCATOR) + k for k, c in enumerate(CLASS_NAMES)}
 SET_MODE = {c: int(F.SET_LOCATOR_MODE) + k for k, c in enumerate(CLASS_NAMES)}
@@ -91,7 +94,10 @@ class LogicalDevice:
         elif self.cls == CHOICE:
             self.measure = (P.STATUS_OK, int(choice)) if 1 <= choice <= CHOICES else (P.STATUS_NOPICK, 0)
         elif self.cls == STRING:
-            self.measure = (self.measure + text)[:MAX_STRING]
+            # a backspace (the keyboard's) takes back the last character typed
+            for part in text.split("\b")[:-1]:
+                self.measure = (self.measure + part)[:-1]
+            self.measure = (self.measure + text.split("\b")[-1])[:MAX_STRING]
 
     def after_trigger(self) -> None:
         """A stroke or a string starts afresh after its trigger (from its initial value)."""
@@ -127,8 +133,11 @@ class InputDevices:
                 raise GKSError(NOT_IN_REQUEST_MODE, title, f"set {CLASS_NAMES[cls]} device {device} to REQUEST "
                                                            "mode first")
             echo_type = args[-1] if cls != VALUATOR else args[1]
-            if echo_type != 1:
-                raise GKSError(ECHO_TYPE_NOT_SUPPORTED, title, f"echo type {echo_type}: this workstation has 1")
+            types = self.echo_types(cls)
+            if echo_type not in types:
+                raise GKSError(ECHO_TYPE_NOT_SUPPORTED, title, f"echo type {echo_type}: this workstation's "
+                                                               f"{CLASS_NAMES[cls]} has {', '.join(map(str, types))}")
+            d.echo_type = int(echo_type)
             if cls in (LOCATOR, STROKE):
                 d.transformation = int(args[0])
             if cls == LOCATOR:
@@ -190,6 +199,53 @@ class InputDevices:
                     CHOICE: (0,), STRING: ("",)}[w["cls"]]
             return P.encode_reply(fid, 0, (P.STATUS_NONE, *none))
         return None
+
+    # ------------------------------------------------------------------ prompt and echo (ISO 7942 4.8.2)
+    def echo_types(self, cls: int) -> tuple[int, ...]:
+        """The prompt and echo types of a class here: LOCATOR 1 (the designated position), 2 crosshair,
+        3 tracking cross, 4 rubber band line from the initial position (ISO 7942 5.8 INITIALISE
+        LOCATOR); the other classes type 1."""
+        return (1, 2, 3, 4) if cls == LOCATOR else (1,)
+
+    def _active(self, cls: int) -> LogicalDevice | None:
+        """The device of ``cls`` if it is active (a REQUEST waits for it, or it is in SAMPLE or EVENT
+        mode) with its echo on, else None."""
+        d = self.input_devices.get(cls)
+        if d is None or not d.echo:
+            return None
+        w = self._waiting
+        if (w is not None and w.get("cls") == cls) or d.mode in (P.SAMPLE_MODE, P.EVENT_MODE):
+            return d
+        return None
+
+    def string_active(self) -> bool:
+        """A STRING request waits, or the string device is in EVENT or SAMPLE mode: keys are for it."""
+        d = self.input_devices.get(STRING)
+        w = self._waiting
+        return d is not None and ((w is not None and w.get("cls") == STRING) or
+                                  d.mode in (P.SAMPLE_MODE, P.EVENT_MODE))
+
+    def echo_overlay(self) -> dict:
+        """What the workstation echoes now, drawn over the picture and never stored in the display
+        file: ``lines``, segments ((x0, y0), (x1, y1)) in tube units (a crosshair across the face,
+        a tracking cross, a rubber band from the locator's initial position to its measure), and
+        ``string``, the string device's measure while it is active (None otherwise)."""
+        lines = []
+        d = self._active(LOCATOR)
+        if d is not None and d.echo_type in (2, 3, 4):
+            (x, y), = self.ndc_to_units([d.measure])
+            if d.echo_type == 2:
+                top = float(MAX_UNITS)
+                lines = [((0.0, y), (top, y)), ((x, 0.0), (x, top))]
+            elif d.echo_type == 3:
+                r = TRACKING_CROSS_UNITS
+                lines = [((x - r, y), (x + r, y)), ((x, y - r), (x, y + r))]
+            else:
+                (x0, y0), = self.ndc_to_units([d.initial])
+                lines = [((float(x0), float(y0)), (float(x), float(y)))]
+        s = self._active(STRING)
+        return {"lines": [tuple((float(a), float(b)) for a, b in seg) for seg in lines],
+                "string": None if s is None else str(s.measure)}
 
     # ------------------------------------------------------------------ injected input
     def inject(self, input_class: int, device: int = 1, at_ns: int | None = None, trigger: bool = True,

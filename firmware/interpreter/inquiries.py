@@ -209,10 +209,6 @@ class WorkstationInquiries:
             return (D.MAX_STRING_BUFFER, types, *echo)
         return handler
 
-    def echo_types(self, cls: int) -> tuple[int, ...]:
-        """The prompt and echo types this workstation has for an input class."""
-        return (1,)
-
     def _device_state(self, ws_id: int, cls: int, device: int) -> tuple:
         title = F.INQUIRE_LOGICAL_INPUT_DEVICE_STATE.title
         none_points = np.zeros((0, 2), dtype=np.float32)
