@@ -24,12 +24,13 @@ import sys
 from pathlib import Path
 
 from devices.phosphor import PHOSPHORS
+from emulator import echo
 from emulator.clock import Pacer
 from emulator.png import write_png
 from emulator.recording import Recorder
 
 # GKS input classes (ISO 7942; firmware.interpreter.input): what the window's mouse and keys are
-LOCATOR, CHOICE, PICK = 1, 4, 5
+LOCATOR, CHOICE, PICK, STRING = 1, 4, 5, 6
 DEFAULT_RECORD_LIMIT = 600             # pictures per recording, at most (20 s at 30 per simulated second)
 DEFAULT_RECORD_FPS = 30.0              # pictures per simulated second
 
@@ -197,6 +198,32 @@ class View:
         if self.input_sink is not None:
             self.input_sink(CHOICE, trigger=True, choice=int(number))
         return int(number)
+
+    # ------------------------------------------------------------ the keyboard as STRING device
+    def takes_string(self) -> bool:
+        """A served workstation's STRING device is active (a REQUEST STRING waits, or EVENT/SAMPLE
+        mode): the keyboard types into it instead of giving window commands."""
+        return self.input_sink is not None and echo.string_active(self)
+
+    def type_key(self, key: str, text: str = "") -> bool:
+        """One key for the string device: a printable character is typed, ``"backspace"`` takes the
+        last one back, ``"return"`` is the device's trigger (it ends the string).  False (nothing
+        done) when the string device is not active."""
+        if not self.takes_string():
+            return False
+        if key == "return":
+            self.input_sink(STRING, trigger=True, text="")
+        elif key == "backspace":
+            self.input_sink(STRING, trigger=False, text="\b")
+        elif text and text.isprintable() and " " <= text <= "~":
+            self.input_sink(STRING, trigger=False, text=text)
+        else:
+            return False
+        return True
+
+    def echo(self) -> dict:
+        """What the workstation echoes now (``emulator.echo``): lines in tube units, the string's text."""
+        return echo.echo_of(self)
 
     def lift_pen(self) -> None:
         """The mouse left this tube: the light pen is off the face (it sees nothing)."""

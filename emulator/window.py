@@ -54,6 +54,7 @@ os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 import pygame  # noqa: E402  (the one module that imports pygame)
 
 from devices.phosphor import PHOSPHORS  # noqa: E402,F401  (the phosphors the P key cycles through)
+from emulator.echo import ECHO_COLOUR, status_text as echo_status  # noqa: E402
 from emulator.clock import SPEEDS, speed_label  # noqa: E402,F401
 from emulator.png import write_png  # noqa: E402
 from emulator.view import DEFAULT_RECORD_LIMIT, View, replay  # noqa: E402,F401  (the window's views)
@@ -80,6 +81,7 @@ KEY_HELP = (
     ("H  ?", "this help"),
     ("mouse", "light pen (crosshair); a served workstation's GKS locator"),
     ("F1..F12", "a served workstation's GKS CHOICE 1..12"),
+    ("keys", "while a GKS STRING is active: typed into it (Return ends, Backspace edits)"),
     ("Esc  Q", "quit"),
 )
 
@@ -262,6 +264,8 @@ class Window:
              pygame.K_LEFTBRACKET: "[", pygame.K_RIGHTBRACKET: "]", pygame.K_TAB: "tab",
              pygame.K_ESCAPE: "escape", pygame.K_SLASH: "/"}
 
+    _STRING_KEYS = {pygame.K_RETURN: "return", pygame.K_KP_ENTER: "return", pygame.K_BACKSPACE: "backspace"}
+
     def handle_event(self, event):
         """Dispatch one pygame event; returns what a key produced (a path, cycles), if anything."""
         if event.type == pygame.QUIT:
@@ -270,6 +274,8 @@ class Window:
             uni = getattr(event, "unicode", "")
             if self.view.machine.takes_keys and uni and uni.isprintable():
                 return self.view.machine.key(uni)      # a Tektronix terminal in GIN mode takes the key
+            if self.view.type_key(self._STRING_KEYS.get(event.key, ""), uni):
+                return None                            # typed into the GKS string device (emulator.echo)
             if pygame.K_F1 <= event.key <= pygame.K_F12 and self.view.input_sink is not None:
                 return self.view.choose(event.key - pygame.K_F1 + 1)     # function keys: GKS CHOICE
             mods = getattr(event, "mod", 0)
@@ -524,6 +530,10 @@ class Window:
             pygame.draw.line(surf, colour, (px, py - 12), (px, py - 3))
             pygame.draw.line(surf, colour, (px, py + 3), (px, py + 12))
             surf.set_clip(None)
+        surf.set_clip(rect)
+        for (x0, y0), (x1, y1) in v.echo()["lines"]:       # prompt and echo, not in the display file
+            pygame.draw.line(surf, ECHO_COLOUR, self.units_to_pixel(i, x0, y0), self.units_to_pixel(i, x1, y1))
+        surf.set_clip(None)
         if v.recording:
             pygame.draw.circle(surf, (230, 40, 40), (rect.right - 12, rect.y + 12), 6)
 
@@ -609,6 +619,8 @@ class Window:
                  "PAUSED" if v.paused else "running", f"{self.fps:.0f} fps"]
         if v.recording:
             parts.append(f"REC {v.recorded}/{v.record_limit}")
+        if echo_status(v):
+            parts.append(echo_status(v))                    # the string device's echo
         parts.append("H: help")
         pygame.draw.rect(self.surface, PANEL_BG, rect)
         self.surface.blit(self._text("   ".join(parts), FG), (rect.x + 8, rect.y + 3))
