@@ -8,7 +8,6 @@ code that draws, so the answers follow the hardware.
 """
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
 from emulator import gks
