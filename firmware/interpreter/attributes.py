@@ -79,6 +79,13 @@ class Attributes:
         self.intensity = level
 
     def _set_colour_representation(self, ws_id: int, index: int, r: float, g: float, b: float) -> None:
+        fb = self.description.framebuffer
+        if fb is not None:                              # the frame buffer's look-up table: at once
+            if index >= fb.colour_entries:
+                raise GKSError(93, "SET COLOUR REPRESENTATION",
+                               f"colour index {index}: this frame buffer's table has 0..{fb.colour_entries - 1}")
+            fb.set_colour_representation(index, r, g, b)
+            self.lut_changed.add(int(index))
         self.colour_table[index] = (r, g, b)
 
     def _set_ws_window(self, ws_id: int, x0: float, x1: float, y0: float, y1: float) -> None:

@@ -70,6 +70,7 @@ class Interpreter(Attributes, WorkstationInquiries, InputDevices, LightPen, Text
         self._pen = pen
         # the workstation description table (ISO 7942 6.6) of this machine
         self.description = Description(self.device, machine, has_pen=pen is not None)
+        self.lut_changed: set[int] = set()       # frame-buffer colour table entries SET COLOUR REPRESENTATION changed
         self.pending: deque[bytes] = deque()
         self.commands_executed = 0
         self.errors_replied = 0
@@ -417,6 +418,10 @@ class Interpreter(Attributes, WorkstationInquiries, InputDevices, LightPen, Text
             self.store.close_segment()
         self.store.clear_all()                          # a workstation opens with a clear display surface
         self._pick_ids.clear()
+        fb = self.description.framebuffer
+        for index in sorted(self.lut_changed):          # and the look-up table the board predefines
+            fb.set_colour_representation(index, *self.description.predefined_colours.get(index, (0.0, 0.0, 0.0)))
+        self.lut_changed.clear()
         self.reset_attributes()
         self.ws_id, self.active = int(ws_id), False
 
@@ -573,7 +578,11 @@ class Interpreter(Attributes, WorkstationInquiries, InputDevices, LightPen, Text
     def _inquire_colour_representation(self, ws_id: int, index: int) -> tuple:
         if index in self.colour_table:
             return self.colour_table[index]
-        return (0.0, 0.0, 0.0) if index == 0 else (1.0, 1.0, 1.0)
+        fb = self.description.framebuffer
+        if fb is not None and index < fb.colour_entries:
+            return fb.colour_representation(index)
+        predefined = self.description.predefined_colours
+        return predefined.get(index, (0.0, 0.0, 0.0) if index == 0 else (1.0, 1.0, 1.0))
 
     def _inquire_pixel(self, ws_id: int, x: float, y: float) -> tuple:
         """INQUIRE PIXEL (ISO 7942 5.12): the colour index at NDC (x, y).

@@ -81,6 +81,8 @@ class Description:
     def __init__(self, device: str, machine=None, has_pen: bool = False):
         self.device = device
         fb = getattr(machine, "framebuffer", None) if machine is not None else None
+        # a frame buffer with a colour look-up table: SET COLOUR REPRESENTATION loads it (IMM)
+        self.framebuffer = fb if fb is not None and getattr(fb, "colour_table", None) is not None else None
         raster = bool(getattr(machine, "raster", False)) if machine is not None else False
         self.classification = RASTER if raster else VECTOR
         self.category = OUTIN                   # every Afterglow workstation has input devices
@@ -92,8 +94,12 @@ class Description:
             self.colours, self.colour_available = isa.INTENSITY_LEVELS, MONOCHROME   # intensities
         self.colour_table_length = min(MAX_COLOUR_INDEX + 1, self.colours if fb is not None else
                                        MAX_COLOUR_INDEX + 1)
-        self.predefined_colours = predefined_colours(device, self.colour_table_length,
-                                                     self.colour_available == COLOUR)
+        if self.framebuffer is not None:       # what the board loaded into its look-up table
+            self.predefined_colours = {i: self.framebuffer.colour_representation(i)
+                                       for i in range(min(8, self.framebuffer.colour_entries))}
+        else:
+            self.predefined_colours = predefined_colours(device, self.colour_table_length,
+                                                         self.colour_available == COLOUR)
         self.has_pen = has_pen
         self.storage = device in STORAGE_DEVICES
 
@@ -143,8 +149,11 @@ class Description:
         """polyline, polymarker, text, fill area, pattern, colour representations, workstation
         transformation: the display code holds the values a primitive was drawn with, so a change
         shows on the primitives already stored at the next regeneration (IRG; the host library
-        regenerates its segments at UPDATE WORKSTATION and REDRAW ALL SEGMENTS ON WORKSTATION)."""
-        return (IRG,) * 7
+        regenerates its segments at UPDATE WORKSTATION and REDRAW ALL SEGMENTS ON WORKSTATION).  A
+        colour look-up table changes every pixel of its index at once (IMM); a vector display draws
+        with its own fixed colours or intensities, so its colour table is kept and inquired only."""
+        colour = IMM if self.framebuffer is not None else IRG
+        return (IRG, IRG, IRG, IRG, IRG, colour, IRG)
 
     def default_deferral(self) -> tuple:
         # the host library packs calls into batches sent at the next synchronising call (BNIL), and

@@ -13,6 +13,7 @@ import pytest
 from emulator import gks
 from emulator.gks import description as D
 from firmware import isa
+from firmware import protocol as P
 from firmware.displaycode import LINETYPES, MARKER_TYPES
 from tests.served import served_workstation
 
@@ -230,3 +231,32 @@ def test_an_undefined_index_draws_with_bundle_1(ws):
     g.close_segment()
     g.update_workstation(1)
     assert registers(machine, 3, "SET_COLOUR")[-1] == 4
+
+
+def test_a_colour_representation_loads_the_frame_buffers_look_up_table_at_once():
+    """On a raster board SET COLOUR REPRESENTATION loads the frame buffer's colour table (dynamic
+    modification IMM); the picture keeps it after CLOSE WORKSTATION, and the next OPEN WORKSTATION
+    starts from the board's predefined colours again."""
+    g, machine, server = served_workstation("raster", prefix="inq-lut")
+    try:
+        t = gks.WS_TYPES["raster"]
+        fb = machine.framebuffer
+        before = fb.colour_representation(2)
+        assert g.inquire_predefined_colour_representation(t, 2) == pytest.approx(before)
+        assert g.inquire_dynamic_modification_of_workstation_attributes(t)[5] == D.IMM
+        g.set_colour_representation(1, 2, 0.5, 0.25, 1.0)
+        g.update_workstation(1)
+        assert fb.colour_representation(2) == pytest.approx((0.5, 0.25, 1.0), abs=1 / 255)
+        assert g.inquire_colour_representation(1, 2) == pytest.approx((0.5, 0.25, 1.0), abs=1e-6)
+        g.deactivate_workstation(1)
+        g.close_workstation(1)
+        assert fb.colour_representation(2) == pytest.approx((0.5, 0.25, 1.0), abs=1 / 255)  # the picture stays
+        server.consumer.interpreter.execute(P.encode_command(P.FunctionId.OPEN_WORKSTATION, 1, 0, 1))
+        assert fb.colour_representation(2) == pytest.approx(before)
+    finally:
+        g.emergency_close_gks()
+    vector = served_workstation(prefix="inq-vec")[0]
+    try:
+        assert vector.inquire_dynamic_modification_of_workstation_attributes(1)[5] == D.IRG
+    finally:
+        vector.emergency_close_gks()
