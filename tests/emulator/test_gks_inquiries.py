@@ -8,6 +8,7 @@ code that draws, so the answers follow the hardware.
 """
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from emulator import gks
@@ -206,9 +207,12 @@ def test_a_bundled_polyline_takes_its_colour_and_linetype_from_the_bundle(ws):
     g.update_workstation(1)
     assert registers(machine, 1, "SET_COLOUR")[-1] == 5
     assert registers(machine, 1, "SET_LINESTYLE")[-1] == isa.LINESTYLES.index(LINETYPES[3])
+    g.set_segment_transformation(1, ((1.0, 0.0, 0.05), (0.0, 1.0, 0.05)))   # moved by the display processor
     g.set_polyline_representation(1, 2, 2, 1.0, 6)     # DASHED, colour 6
     assert g.inquire_workstation_deferral_and_update_states(1)[3] == D.YES
     g.update_workstation(1)
+    assert g.inquire_segment_attributes(1).transformation[0] == pytest.approx((1.0, 0.0, 0.05))
+    assert np.asarray(machine.display_file.segment(1).transform)[0, 2] != 0     # it kept its matrix
     assert registers(machine, 1, "SET_COLOUR")[-1] == 6
     assert registers(machine, 1, "SET_LINESTYLE")[-1] == isa.LINESTYLES.index(LINETYPES[2])
     assert g.inquire_workstation_deferral_and_update_states(1)[3] == D.NO
