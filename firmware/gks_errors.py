@@ -35,6 +35,7 @@ MESSAGES: dict[int, str] = {
     37: "Specified workstation is not of category OUTIN",
     38: "Specified workstation is neither of category INPUT nor of category OUTIN",
     39: "Specified workstation is neither of category OUTPUT nor of category OUTIN",
+    40: "Specified workstation has no pixel store readback capability",
     41: "Specified workstation type is not able to generate the specified generalized drawing primitive",
     50: "Transformation number is invalid",
     51: "Rectangle definition is invalid",

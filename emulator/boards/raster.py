@@ -110,6 +110,21 @@ class RasterBoard(BoardBase):
         row = int(np.clip(row[0], 0, fb.height - 1))
         return int(fb.read_pixel(col, row, fb.draw_buffer if fb.swap_pending else fb.displayed))
 
+    def pixel_block(self, x_units: float, y_units: float, columns: int, rows: int, dcol: int = 0, drow: int = 0):
+        """INQUIRE PIXEL ARRAY: ``rows`` x ``columns`` colour indices from ``dcol``, ``drow`` pixels right
+        of and below the one holding the point, rightwards and downwards (-1 off the frame buffer), from
+        the same buffer as ``pixel_index``; ``columns == rows == 0``: that pixel's (column, row)."""
+        fb = self.framebuffer
+        col, row = (int(v[0]) for v in self.firmware.renderer.to_pixels(np.array([x_units]), np.array([y_units])))
+        if not columns and not rows:
+            return col, row
+        cs, rs = col + dcol + np.arange(columns), row + drow + np.arange(rows)
+        okc, okr = (cs >= 0) & (cs < fb.width), (rs >= 0) & (rs < fb.height)
+        out = np.full((rows, columns), -1, dtype=np.int64)
+        if okc.any() and okr.any():
+            out[np.ix_(okr, okc)] = fb.read_rows(rs[okr], fb.draw_buffer if fb.swap_pending else fb.displayed)[:, cs[okc]]
+        return out
+
     def load(self, words, addr: int = 0) -> None:
         """Write raw display-file words at ``addr`` and render from there (one pass, to END_FRAME or
         HALT), into the frame buffer shown from the next vertical blank."""

@@ -30,6 +30,7 @@ from emulator.gks.kernel import (
 from emulator.gks.wiss import IDENTITY
 from firmware import protocol as P
 from firmware.gks_errors import GKSError
+from firmware.protocol.functions import MAX_PIXEL_ARRAY
 from firmware.protocol.gdp import GDP_NAMES, unknown_gdp
 from firmware.protocol.rules import MAX_NTRAN
 
@@ -47,6 +48,7 @@ NOTEMPTY, EMPTY = 0, 1
 NO, YES = 0, 1
 POLYLINE_ATTRIBUTES, POLYMARKER_ATTRIBUTES, TEXT_ATTRIBUTES, FILL_AREA_ATTRIBUTES = 0, 1, 2, 3
 
+MAX_PIXEL_CELLS = 1 << 20             # INQUIRE PIXEL ARRAY: at most a 1024 x 1024 block (1,024 replies)
 _BUNDLE_TABLE = {"polyline": 0, "polymarker": 1, "text": 2, "fill area": 3, "pattern": 4, "colour": 5}
 _REPRESENTATIONS = {int(F.SET_POLYLINE_REPRESENTATION), int(F.SET_POLYMARKER_REPRESENTATION),
                     int(F.SET_TEXT_REPRESENTATION), int(F.SET_FILL_AREA_REPRESENTATION),
@@ -562,3 +564,40 @@ class Descriptions:
             if ws.ws_id not in rec.baked and not np.array_equal(rec.matrix, IDENTITY):
                 self._transform_on(ws, rec, rec.matrix)
         ws.new_frame = False
+
+    # ------------------------------------------------------------------ pixel readback (ISO 7942 5.11)
+    def inquire_pixel_array_dimensions(self, ws_id: int, p, q) -> tuple[int, int]:
+        """(columns, rows) of the frame-buffer pixels the rectangle with corners ``p``, ``q`` (world
+        coordinates) covers; 40 on a workstation with no frame buffer."""
+        fid = F.INQUIRE_PIXEL_ARRAY_DIMENSIONS
+        self._fn = fid.title
+        ws = self._inquiry_ws(fid, ws_id, 0.0, 0.0, 0.0, 0.0)
+        (ax, ay), (bx, by) = self._to_ndc([p, q])
+        columns, rows = self._ask(ws, fid, ws.ws_id, float(ax), float(ay), float(bx), float(by))
+        return int(columns), int(rows)
+
+    def inquire_pixel_array(self, ws_id: int, p, columns: int, rows: int) -> tuple[int, np.ndarray]:
+        """(invalid values 0 ABSENT / 1 PRESENT, colour indices rows x columns) of the pixels from the
+        one holding ``p`` (world coordinates) to the right and downwards, -1 where a pixel lies off
+        the frame buffer; asked band by band (at most ``MAX_PIXEL_ARRAY`` cells a reply)."""
+        fid = F.INQUIRE_PIXEL_ARRAY
+        fn = fid.title
+        self._fn = fn
+        columns, rows = self._int(fn, columns, "columns"), self._int(fn, rows, "rows")
+        if not (1 <= columns <= 32767 and 1 <= rows <= 32767) or columns * rows > MAX_PIXEL_CELLS:
+            raise GKSError(91, fn, f"{columns} x {rows} pixels: give 1 .. 32767 of each, "
+                                   f"at most {MAX_PIXEL_CELLS} in all")
+        ws = self._inquiry_ws(fid, ws_id, 0.0, 0.0, 0, 0, 1, 1)
+        (x, y), = self._to_ndc([p])
+        out = np.empty((rows, columns), dtype=np.int64)
+        invalid = 0
+        width = min(columns, MAX_PIXEL_ARRAY)
+        band = max(1, MAX_PIXEL_ARRAY // width)
+        for c0 in range(0, columns, width):
+            w = min(width, columns - c0)
+            for r0 in range(0, rows, band):
+                h = min(band, rows - r0)
+                bad, block = self._ask(ws, fid, ws.ws_id, float(x), float(y), c0, r0, w, h)
+                out[r0:r0 + h, c0:c0 + w] = block
+                invalid |= int(bad)
+        return invalid, out

@@ -86,6 +86,8 @@ class WorkstationInquiries:
             F.INQUIRE_WORKSTATION_DEFERRAL_AND_UPDATE_STATES: self._deferral_and_update,
             F.INQUIRE_LIST_OF_BUNDLE_INDICES: self._list_of_indices,
             F.INQUIRE_LOGICAL_INPUT_DEVICE_STATE: self._device_state,
+            F.INQUIRE_PIXEL_ARRAY_DIMENSIONS: self._pixel_array_dimensions,
+            F.INQUIRE_PIXEL_ARRAY: self._pixel_array,
         }
         for fid, kind in ((F.INQUIRE_PREDEFINED_POLYLINE_REPRESENTATION, "polyline"),
                           (F.INQUIRE_PREDEFINED_POLYMARKER_REPRESENTATION, "polymarker"),
@@ -236,3 +238,26 @@ class WorkstationInquiries:
             text = d.initial
         return (d.mode, d.echo, d.echo_type, ntran, x, y, value, low, high, status, choice, 0, 0, points, text,
                 *echo)
+
+    # ------------------------------------------------------------------ pixel readback
+    def _pixel_block(self, title: str):
+        block = getattr(self.machine, "pixel_block", None) if self.machine is not None else None
+        if block is None:
+            raise GKSError(40, title, f"a {self.device} workstation keeps no frame buffer to read back")
+        return block
+
+    def _pixel_array_dimensions(self, ws_id: int, px: float, py: float, qx: float, qy: float) -> tuple:
+        """The columns and rows of frame-buffer pixels the NDC rectangle P..Q covers."""
+        block = self._pixel_block(F.INQUIRE_PIXEL_ARRAY_DIMENSIONS.title)
+        (ax, ay), (bx, by) = self.ndc_to_units([[px, py], [qx, qy]])
+        (c0, r0), (c1, r1) = block(float(ax), float(ay), 0, 0), block(float(bx), float(by), 0, 0)
+        return (min(abs(c1 - c0) + 1, 32767), min(abs(r1 - r0) + 1, 32767))
+
+    def _pixel_array(self, ws_id: int, px: float, py: float, dcol: int, drow: int, columns: int, rows: int) -> tuple:
+        """The colour indices of ``rows`` x ``columns`` pixels from ``dcol``, ``drow`` pixels right of and
+        below the one holding NDC (px, py), to the right and downwards; ``invalid`` 1 (PRESENT) when
+        some lie off the frame buffer (index -1)."""
+        block = self._pixel_block(F.INQUIRE_PIXEL_ARRAY.title)
+        (ux, uy), = self.ndc_to_units([[px, py]])
+        out = block(float(ux), float(uy), int(columns), int(rows), int(dcol), int(drow))
+        return (int((out < 0).any()), out.astype(np.int16))

@@ -505,6 +505,14 @@ _f(176, "INQUIRE LOGICAL INPUT DEVICE STATE", "ws_id:h input_class:B device:h", 
    + _ECHO_AREA, st=_WS, rules=(
        _A(2000, lambda ws, c, d: not 1 <= c <= 6, "input class {1}: give 1 LOCATOR .. 6 STRING", "class 1..6"),
        _A(140, lambda ws, c, d: d < 1, "input device number {2}", "device number >= 1")))
+# INQUIRE PIXEL ARRAY (ISO 7942 5.11): NDC points; the pixels of a frame buffer (40 where there is none).
+MAX_PIXEL_ARRAY = 1024                # cells in one reply (the host asks a bigger array band by band)
+_f(177, "INQUIRE PIXEL ARRAY DIMENSIONS", "ws_id:h px:f py:f qx:f qy:f", "columns:h rows:h", st=_WS)
+_f(178, "INQUIRE PIXEL ARRAY", "ws_id:h px:f py:f first_column:h first_row:h columns:h rows:h",   # from the
+   "invalid:B colour_indices:A", st=_WS, rules=(                      # pixel first_column, first_row right of
+    _A(91, lambda ws, x, y, dc, dr, c, r: c < 1 or r < 1 or c * r > MAX_PIXEL_ARRAY or dc < 0 or dr < 0,  # and below P
+       f"{{5}} x {{6}} pixels from offset ({{3}}, {{4}}): give 1 .. {MAX_PIXEL_ARRAY} cells, offsets >= 0",
+       f"1..{MAX_PIXEL_ARRAY} cells"),))
 
 del _k, _cls, _res
 

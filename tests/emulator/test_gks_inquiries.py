@@ -264,3 +264,38 @@ def test_a_colour_representation_loads_the_frame_buffers_look_up_table_at_once()
         assert vector.inquire_dynamic_modification_of_workstation_attributes(1)[5] == D.IRG
     finally:
         vector.emergency_close_gks()
+
+
+def test_the_pixel_array_of_a_raster_is_read_back_band_by_band():
+    """INQUIRE PIXEL ARRAY DIMENSIONS and INQUIRE PIXEL ARRAY read the frame buffer (the same picture as
+    INQUIRE PIXEL): a solid square in colour 3 is 3 inside and 0 around; pixels off the buffer are -1
+    (invalid values PRESENT); a block of more than one reply's cells comes back whole."""
+    g, machine, server = served_workstation("raster", prefix="inq-pix")
+    try:
+        g.set_fill_area_interior_style(gks.SOLID)
+        g.set_fill_area_colour_index(3)
+        g.fill_area([[0.25, 0.25], [0.75, 0.25], [0.75, 0.75], [0.25, 0.75]])
+        g.update_workstation(1)
+        server.step(3 * machine.refresh_period_ns)
+        columns, rows = g.inquire_pixel_array_dimensions(1, (0.0, 1.0), (1.0, 0.0))
+        fb = machine.framebuffer
+        assert columns == rows and 0 < columns <= min(fb.width, fb.height)
+        invalid, a = g.inquire_pixel_array(1, (0.0, 1.0), columns, rows)      # the whole face, top left first
+        assert invalid == 0 and a.shape == (rows, columns)
+        assert a[rows // 2, columns // 2] == 3 and a[2, 2] == 0 and a[rows // 2, 2] == 0
+        assert a[rows // 2, columns // 2] == g.inquire_pixel(1, 0.5, 0.5)
+        assert np.count_nonzero(a == 3) == pytest.approx(columns * rows / 4, rel=0.1)
+        invalid, edge = g.inquire_pixel_array(1, (1.0, 0.5), fb.width, 2)   # runs off the buffer's right edge
+        assert invalid == 1 and (edge[:, -1] == -1).all() and (edge[:, 0] >= 0).all()
+        with pytest.raises(gks.GKSError) as e:
+            g.inquire_pixel_array(1, (0.5, 0.5), 0, 3)
+        assert e.value.number == 91
+    finally:
+        g.emergency_close_gks()
+    vector = served_workstation(prefix="inq-pix-vec")[0]
+    try:
+        with pytest.raises(gks.GKSError) as e:
+            vector.inquire_pixel_array(1, (0.5, 0.5), 2, 2)
+        assert e.value.number == 40
+    finally:
+        vector.emergency_close_gks()
