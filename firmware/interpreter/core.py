@@ -11,6 +11,8 @@ from firmware import protocol as P
 from firmware.gks_errors import GKSError
 from firmware.interpreter.at_point import primitives_at
 from firmware.interpreter.attributes import Attributes
+from firmware.interpreter.description import Description
+from firmware.interpreter.inquiries import WorkstationInquiries
 from firmware.interpreter.input import (
     CHOICE, INITIALISE, LOCATOR, PICK, REQUESTS, SAMPLE, SET_MODE, STRING, STROKE, VALUATOR, InputDevices,
 )
@@ -33,7 +35,7 @@ WS_TYPE_ANY = 1
 PIXEL_RADIUS_UNITS = 2.0               # INQUIRE PIXEL on a vector display: half a beam spot or so
 
 
-class Interpreter(Attributes, InputDevices, LightPen, TextLayout, Primitives, ThreeD):
+class Interpreter(Attributes, WorkstationInquiries, InputDevices, LightPen, TextLayout, Primitives, ThreeD):
     """The firmware command interpreter of one workstation.
 
     ``Interpreter(machine)`` works on ``machine.display_file`` and applies batches
@@ -70,6 +72,9 @@ class Interpreter(Attributes, InputDevices, LightPen, TextLayout, Primitives, Th
         self._svg = b""                          # the snapshot EXPORT SVG reads on in
         # the light pen: the display processor's pen circuit (None: no pick device here)
         self._pen = pen
+        # the workstation description table (ISO 7942 6.6) of this machine
+        self.description = Description(self.device, machine, has_pen=pen is not None)
+        self.lut_changed: set[int] = set()       # frame-buffer colour table entries SET COLOUR REPRESENTATION changed
         self.pending: deque[bytes] = deque()
         self.commands_executed = 0
         self.errors_replied = 0
@@ -109,7 +114,8 @@ class Interpreter(Attributes, InputDevices, LightPen, TextLayout, Primitives, Th
         self.asf = (1,) * 13
         self.colour_table: dict[int, tuple[float, float, float]] = {}
         self.representations: dict[tuple[str, int], tuple] = {}
-        self.deferral = (0, 0)
+        self.reset_bundles()                   # the predefined bundles (firmware.interpreter.description)
+        self.deferral = self.description.default_deferral()
         self._registers: dict[int, _Registers] = {}
         # the pick device's state (ISO 7942 workstation state list): REQUEST mode, echo on,
         # initial measure NOPICK; pen detections before the last INITIALISE PICK do not count
@@ -401,6 +407,7 @@ class Interpreter(Attributes, InputDevices, LightPen, TextLayout, Primitives, Th
         h[F.INJECT_INPUT] = self._inject_input
         h[F.INQUIRE_NUMBER_OF_AVAILABLE_LOGICAL_INPUT_DEVICES] = \
             lambda ws: (1, 1, 1, 1, 1 if self._pen is not None else 0, 1)
+        h.update(self.inquiry_handlers())             # description table, state list (inquiries.py)
         h.update(self.three_d_handlers())             # 3-D (firmware.interpreter.three_d)
         return h
 
@@ -417,6 +424,10 @@ class Interpreter(Attributes, InputDevices, LightPen, TextLayout, Primitives, Th
             self.store.close_segment()
         self.store.clear_all()                          # a workstation opens with a clear display surface
         self._pick_ids.clear()
+        fb = self.description.framebuffer
+        for index in sorted(self.lut_changed):          # and the look-up table the board predefines
+            fb.set_colour_representation(index, *self.description.predefined_colours.get(index, (0.0, 0.0, 0.0)))
+        self.lut_changed.clear()
         self.reset_attributes()
         self.ws_id, self.active = int(ws_id), False
 
@@ -573,7 +584,11 @@ class Interpreter(Attributes, InputDevices, LightPen, TextLayout, Primitives, Th
     def _inquire_colour_representation(self, ws_id: int, index: int) -> tuple:
         if index in self.colour_table:
             return self.colour_table[index]
-        return (0.0, 0.0, 0.0) if index == 0 else (1.0, 1.0, 1.0)
+        fb = self.description.framebuffer
+        if fb is not None and index < fb.colour_entries:
+            return fb.colour_representation(index)
+        predefined = self.description.predefined_colours
+        return predefined.get(index, (0.0, 0.0, 0.0) if index == 0 else (1.0, 1.0, 1.0))
 
     def _export_svg(self, ws_id: int, offset: int) -> tuple:
         """EXPORT SVG (Afterglow): SVG_CHUNK_BYTES of the picture from ``offset``; offset 0 takes a new
