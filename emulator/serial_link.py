@@ -45,9 +45,18 @@ from serial.serialutil import PortNotOpenError, SerialBase, SerialException
 URL_HANDLER_PACKAGE = "emulator.urlhandler"
 MAX_BUFFER_BYTES = 1 << 20        # every buffer here is bounded; excess is dropped and counted
 READ_CHUNK_BYTES = 65536
-# a refused host (BUSY) is given this long to read its answer before its socket is closed: closing a
-# socket with unread input resets it, and a loaded host might lose the answer (at most 64 are held)
+_SLIP_END = b"\xc0"               # every frame starts with SLIP's END (firmware.protocol)
+# A second host is answered BUSY only once it has sent its first bytes (its HELLO), never on
+# accept: a host's serial library may discard what is waiting when it opens the port (pyserial's
+# socket:// open ends with reset_input_buffer()), and an answer sent on accept can arrive before
+# that and be thrown away -- the host then sees only the close (GKS 304).  A refused host is given
+# REFUSED_HELLO_S to speak, then REFUSED_DRAIN_S to read its answer before its socket is closed
+# (closing a socket with unread input sends a reset, which may destroy the answer); at most
+# MAX_REFUSED refused connections are held, the oldest closed first.
+REFUSED_HELLO_S = 10.0
 REFUSED_DRAIN_S = 10.0
+MAX_REFUSED = 64
+_DRAIN_CHUNKS = 16                # reads per refused connection per pass (a flooding peer cannot stall us)
 
 
 def register_url_handler() -> None:
@@ -432,8 +441,9 @@ class TcpServerChannel(ByteChannel):
 
     Binds the loopback address unless ``allow_remote=True``.  A second host
     that connects while one is served is answered ``busy_reply`` (a HELLO_ACK
-    flagged BUSY: the library says "line in use by another host") and closed
-    (``rejected``) -- unless the host being served has in fact hung up, which
+    flagged BUSY: the library says "line in use by another host") when its first
+    frame arrives -- not on accept, where a host library that clears its input
+    as it opens the port would lose it -- and closed (``rejected``) -- unless the host being served has in fact hung up, which
     is checked first, so an immediate reconnect is served.  Writes with no
     host connected are dropped (``dropped_no_host``), like bytes sent down an
     unplugged cable.  Every accepted connection gets TCP_NODELAY.
@@ -462,7 +472,44 @@ class TcpServerChannel(ByteChannel):
         self.dropped_overflow = 0
         self.busy_reply = bytes(busy_reply)
         self._pending_in = bytearray()     # what the served host sent before it hung up (liveness check)
-        self._closing = deque()            # refused connections, half-closed: (socket, close by)
+        self._refusing = deque()           # refused connections not yet answered: (socket, give up by)
+        self._closing = deque()            # refused connections answered, half-closed: (socket, close by)
+
+    def _answer_refused(self) -> None:
+        """Answer the second hosts that have spoken: BUSY to a frame (its first byte END), nothing
+        to a stray protocol; then half-close and drain (``_reap``).  A host silent for
+        ``REFUSED_HELLO_S`` is closed unanswered."""
+        keep = deque()
+        now = time.monotonic()
+        for conn, until in self._refusing:
+            try:
+                data = conn.recv(READ_CHUNK_BYTES)
+            except (BlockingIOError, InterruptedError):
+                if now > until:
+                    conn.close()
+                else:
+                    keep.append((conn, until))
+                continue
+            except OSError:
+                conn.close()
+                continue
+            if not data or data[:1] != _SLIP_END or not self.busy_reply:
+                conn.close()                   # gone, or not our protocol: no answer
+                continue
+            try:
+                conn.send(self.busy_reply)
+                conn.shutdown(socket.SHUT_WR)  # FIN after the answer; keep reading (see _reap)
+            except OSError:
+                conn.close()
+                continue
+            self._hold(self._closing, conn, now + REFUSED_DRAIN_S)
+        self._refusing = keep
+
+    @staticmethod
+    def _hold(queue: deque, conn: socket.socket, until: float) -> None:
+        if len(queue) >= MAX_REFUSED:
+            queue.popleft()[0].close()
+        queue.append((conn, until))
 
     def _reap(self) -> None:
         """Drain refused connections until their host hangs up (or ``REFUSED_DRAIN_S``), then close them."""
@@ -470,10 +517,14 @@ class TcpServerChannel(ByteChannel):
         now = time.monotonic()
         for conn, until in self._closing:
             try:
-                while conn.recv(READ_CHUNK_BYTES):
-                    pass
-                conn.close()                   # EOF: the host has read BUSY and gone
-                continue
+                eof = False
+                for _ in range(_DRAIN_CHUNKS):
+                    if not conn.recv(READ_CHUNK_BYTES):
+                        eof = True
+                        break
+                if eof:
+                    conn.close()               # the host has read BUSY and gone
+                    continue
             except (BlockingIOError, InterruptedError):
                 pass
             except OSError:
@@ -510,20 +561,13 @@ class TcpServerChannel(ByteChannel):
             except OSError:
                 return
             if self._client is not None and self._client_alive():
-                self.rejected += 1
+                self.rejected += 1             # answered when it speaks (_answer_refused)
                 try:
                     conn.setblocking(False)
-                    if self.busy_reply:
-                        conn.send(self.busy_reply)
-                    # half-close and keep reading a moment: closing a socket with unread input
-                    # sends a reset, which may destroy the BUSY answer before the host reads it
-                    conn.shutdown(socket.SHUT_WR)
                 except OSError:
                     conn.close()
                     continue
-                if len(self._closing) >= 64:
-                    self._closing.popleft()[0].close()
-                self._closing.append((conn, time.monotonic() + REFUSED_DRAIN_S))
+                self._hold(self._refusing, conn, time.monotonic() + REFUSED_HELLO_S)
                 continue
             conn.setblocking(False)
             conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
@@ -580,6 +624,8 @@ class TcpServerChannel(ByteChannel):
             out += chunk
         self._flush()
         self._accept()                         # the next host, or a second one to turn away
+        if self._refusing:
+            self._answer_refused()
         if self._closing:
             self._reap()
         if self._pending_in:                   # read during a liveness check
@@ -612,8 +658,9 @@ class TcpServerChannel(ByteChannel):
 
     def close(self) -> None:
         self._drop_client()
-        for conn, _ in self._closing:
+        for conn, _ in (*self._refusing, *self._closing):
             conn.close()
+        self._refusing.clear()
         self._closing.clear()
         self._server.close()
         self._closed = True

@@ -167,12 +167,23 @@ def test_tcp_server_on_loopback_serves_hosts_one_after_another():
     assert server.connections == 2
     server.write(b"to host 2")
     assert h2.read(9) == b"to host 2"
-    # a third host while host 2 is connected is turned away
+    # a third host while host 2 is connected is turned away (closed once it speaks)
     extra = socket.create_connection(("127.0.0.1", server.port), timeout=1)
+    extra.sendall(b"\xc0")
     deadline = time.monotonic() + 2
     while server.rejected == 0 and time.monotonic() < deadline:
         server.read_available()
-    assert server.rejected == 1 and extra.recv(1) == b""
+    assert server.rejected == 1
+    while time.monotonic() < deadline:
+        server.read_available()
+        try:
+            extra.settimeout(0.01)
+            assert extra.recv(1) == b""
+            break
+        except TimeoutError:
+            pass
+    else:
+        pytest.fail("the third host was never closed")
     extra.close()
     h2.close()
     server.close()
@@ -198,3 +209,39 @@ def test_pty_path_opens_as_a_serial_port():
     assert ch.read_available() == b""             # no host: nothing, no error
     ch.close()
     assert ch.closed
+
+
+def _pump_recv(server, sock, deadline_s: float = 2.0) -> bytes | None:
+    """Pump the server until ``sock`` has something (or EOF: b""); None if nothing came in time."""
+    sock.setblocking(False)
+    deadline = time.monotonic() + deadline_s
+    while time.monotonic() < deadline:
+        server.read_available()
+        try:
+            return sock.recv(4096)
+        except BlockingIOError:
+            time.sleep(0.002)
+        except ConnectionResetError:
+            return b""
+    return None
+
+
+def test_a_second_host_is_answered_busy_when_it_speaks_not_when_it_connects():
+    """The BUSY answer goes out when the refused host's first frame arrives: a host library that
+    clears its input when it opens the port (pyserial's socket:// does) cannot have thrown it away.
+    A second connection that never speaks hears nothing; one that speaks another protocol is closed."""
+    server = TcpServerChannel("127.0.0.1", 0, busy_reply=b"\xc0BUSY\xc0")
+    h1 = socket.create_connection(("127.0.0.1", server.port), timeout=1)
+    assert _pump_recv(server, h1, 0.2) is None and server.host_connected
+    h2 = socket.create_connection(("127.0.0.1", server.port), timeout=1)
+    assert _pump_recv(server, h2, 0.3) is None and server.rejected == 1      # connected, silent: no answer
+    h2.sendall(b"\xc0HELLO\xc0")
+    assert _pump_recv(server, h2) == b"\xc0BUSY\xc0"
+    assert _pump_recv(server, h2) == b""                                     # then the line closes
+    h3 = socket.create_connection(("127.0.0.1", server.port), timeout=1)
+    h3.sendall(b"POST / HTTP/1.1\r\n\r\n")
+    assert _pump_recv(server, h3) == b""                                     # closed, unanswered
+    assert server.host_connected and server.rejected == 2
+    for s in (h1, h2, h3):
+        s.close()
+    server.close()

@@ -79,27 +79,41 @@ def _second_host_refusal(url) -> GKSError:
 
 
 def test_a_second_host_is_told_the_line_is_in_use_and_a_reconnect_is_served():
-    """A second host is refused with BUSY ("line in use by another host", 26); a reconnect after
-    a hang-up is served at once.  Known race (issue 11's note): in about one full-suite run in two
-    the second host sees its connection closed before the BUSY answer arrives (304); the test
-    tries three fresh lines and needs the BUSY answer on one of them, and never a second host
-    served while the first holds the line."""
-    told = []
-    for _ in range(3):
-        url, stop, thread, machine = start(listen="socket://127.0.0.1:0")
-        try:
+    """A second host is refused with BUSY ("line in use by another host", 26), never served while
+    the first holds the line; a reconnect after a hang-up is served at once."""
+    url, stop, thread, machine = start(listen="socket://127.0.0.1:0")
+    try:
+        err = _second_host_refusal(url)
+        assert err.number == 26 and "line in use by another host" in str(err), err
+        for _ in range(5):                                      # immediate reconnects: served, every time
+            assert draw(url)[0] == [3]
+    finally:
+        stop.set()
+        thread.join(5)
+
+
+def test_the_busy_answer_survives_a_host_that_clears_its_input_when_it_opens_the_port(monkeypatch):
+    """pyserial's socket:// open ends by discarding whatever has arrived (reset_input_buffer).  On a
+    loaded machine the server could accept the second host and send BUSY before that discard, and the
+    host saw only the close (304, about one full-suite run in two).  The server now answers the host's
+    HELLO, which can only come after the discard: here the discard is made slow to open the window."""
+    import serial.urlhandler.protocol_socket as protocol_socket
+
+    discard = protocol_socket.Serial.reset_input_buffer
+
+    def slow_discard(self):
+        time.sleep(0.3)                      # the server pumps every few ms: it would answer in here
+        discard(self)
+
+    monkeypatch.setattr(protocol_socket.Serial, "reset_input_buffer", slow_discard)
+    url, stop, thread, machine = start(listen="socket://127.0.0.1:0")
+    try:
+        for _ in range(2):
             err = _second_host_refusal(url)
-            assert err.number in (26, 304), err                 # refused, never served
-            told.append(err.number)
-            if err.number == 26:
-                assert "line in use by another host" in str(err)
-                for _ in range(5):                              # immediate reconnects: served, every time
-                    assert draw(url)[0] == [3]
-                break
-        finally:
-            stop.set()
-            thread.join(5)
-    assert 26 in told, told
+            assert err.number == 26 and "line in use by another host" in str(err), err
+    finally:
+        stop.set()
+        thread.join(5)
 
 
 def test_a_silent_connection_or_an_http_request_does_not_hold_the_line():
