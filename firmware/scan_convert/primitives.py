@@ -35,6 +35,16 @@ from firmware.gks_errors import GKSError
 
 SCREEN_UNITS = 1024
 
+# Work budgets (issue 11): a fill's spans are counted before any is built -- one crossing per
+# edge per scan line it spans, from the edges' row ranges clipped to the frame buffer, O(edges +
+# rows) -- and a fill that would need more than MAX_FILL_SPANS spans (or a HOLLOW outline of more
+# than MAX_OUTLINE_PIXELS pixels) is refused, GKS 300, before anything is allocated for it.  The
+# scan-line x edge intersection matrix is built in blocks of at most _SPAN_BLOCK_CELLS.  On a
+# 1024-row frame buffer the span budget admits any polygon of up to 4,096 edges.
+MAX_FILL_SPANS = 1 << 21
+MAX_OUTLINE_PIXELS = 1 << 22
+_SPAN_BLOCK_CELLS = 1 << 20
+
 # Line-style pixel patterns (1 = pixel written), repeated along the line's pixels.
 # Index = SET_LINESTYLE immediate = GKS linetype - 1.
 LINE_PATTERNS = {
@@ -257,6 +267,41 @@ def _polygon_edges(vertices):
     return p0, p1
 
 
+def fill_span_count(vertices, height: int | None = None) -> int:
+    """At most how many spans ``even_odd_spans`` builds for ``vertices`` (rows clipped to
+    ``[0, height)``): the sum over scan lines of half the edges crossing each, counted per edge
+    from its row range (a difference array over the rows), without building anything."""
+    p0, p1 = _polygon_edges(vertices)
+    return _span_bound(*_live_edges(p0, p1), height)[0]
+
+
+def _live_edges(p0, p1):
+    ylo = np.minimum(p0[:, 1], p1[:, 1])
+    yhi = np.maximum(p0[:, 1], p1[:, 1])
+    live = yhi > ylo
+    return p0[live], p1[live], ylo[live], yhi[live]
+
+
+def _span_bound(p0, p1, ylo, yhi, height):
+    """(spans bound, r0, r1): the rows [r0, r1) the fill covers and at most how many spans it has."""
+    if p0.shape[0] == 0:
+        return 0, 0, 0
+    r0 = int(np.ceil(ylo.min()))
+    r1 = int(np.ceil(yhi.max()))             # exclusive
+    if height is not None:
+        r0, r1 = max(r0, 0), min(r1, int(height))
+    if r1 <= r0:
+        return 0, r0, r0
+    # edge e crosses the rows ceil(ylo) .. ceil(yhi) - 1, clipped to [r0, r1)
+    first = np.clip(np.ceil(ylo), r0, r1).astype(np.int64) - r0
+    end = np.clip(np.ceil(yhi), r0, r1).astype(np.int64) - r0
+    diff = np.zeros(r1 - r0 + 1, dtype=np.int64)
+    np.add.at(diff, first, 1)
+    np.add.at(diff, end, -1)
+    crossings = np.cumsum(diff[:-1])
+    return int((crossings // 2).sum()), r0, r1
+
+
 def even_odd_spans(vertices, height: int | None = None):
     """Scan-line spans of a polygon by the even-odd rule.
 
@@ -266,36 +311,37 @@ def even_odd_spans(vertices, height: int | None = None):
     a vertex is counted once and horizontal edges not at all); the sorted
     crossings pair up as (enter, leave) and pixel ``x`` is inside when
     ``enter <= x < leave``.  Returns ``(rows, x_start, x_end)`` with half-open
-    column ranges, one entry per span.
+    column ranges, one entry per span.  More than ``MAX_FILL_SPANS`` spans (counted
+    first, see ``fill_span_count``) is GKS 300, with nothing built.
     """
     p0, p1 = _polygon_edges(vertices)
-    ylo = np.minimum(p0[:, 1], p1[:, 1])
-    yhi = np.maximum(p0[:, 1], p1[:, 1])
-    live = yhi > ylo
-    p0, p1, ylo, yhi = p0[live], p1[live], ylo[live], yhi[live]
-    if p0.shape[0] == 0:
-        e = np.zeros(0, dtype=np.int64)
+    p0, p1, ylo, yhi = _live_edges(p0, p1)
+    bound, r0, r1 = _span_bound(p0, p1, ylo, yhi, height)
+    e = np.zeros(0, dtype=np.int64)
+    if bound == 0:
         return e, e, e
-    r0 = int(np.ceil(ylo.min()))
-    r1 = int(np.ceil(yhi.max()))             # exclusive
-    if height is not None:
-        r0, r1 = max(r0, 0), min(r1, int(height))
-    if r1 <= r0:
-        e = np.zeros(0, dtype=np.int64)
-        return e, e, e
-    rows = np.arange(r0, r1, dtype=np.float64)
-    yy = rows[:, None]
-    active = (yy >= ylo[None, :]) & (yy < yhi[None, :])
+    if bound > MAX_FILL_SPANS:
+        raise GKSError(300, "fill_area", f"the fill would need up to {bound:,} spans over {r1 - r0} scan lines "
+                                         f"and {p0.shape[0]} edges; the budget is {MAX_FILL_SPANS:,}")
     dy = p1[:, 1] - p0[:, 1]
-    xc = p0[None, :, 0] + (yy - p0[None, :, 1]) * ((p1[:, 0] - p0[:, 0]) / dy)[None, :]
-    xc = np.where(active, np.ceil(xc), np.inf)       # first pixel at or right of the crossing
-    xc.sort(axis=1)
-    enter, leave = xc[:, 0::2], xc[:, 1::2]
-    if leave.shape[1] < enter.shape[1]:
-        enter = enter[:, :leave.shape[1]]
-    ok = np.isfinite(leave) & (leave > enter)
-    ri, ci = np.nonzero(ok)
-    return (ri + r0).astype(np.int64), enter[ri, ci].astype(np.int64), leave[ri, ci].astype(np.int64)
+    slope = (p1[:, 0] - p0[:, 0]) / dy
+    block = max(1, _SPAN_BLOCK_CELLS // p0.shape[0])
+    out_r, out_a, out_b = [], [], []
+    for b0 in range(r0, r1, block):
+        yy = np.arange(b0, min(r1, b0 + block), dtype=np.float64)[:, None]
+        active = (yy >= ylo[None, :]) & (yy < yhi[None, :])
+        xc = p0[None, :, 0] + (yy - p0[None, :, 1]) * slope[None, :]
+        xc = np.where(active, np.ceil(xc), np.inf)       # first pixel at or right of the crossing
+        xc.sort(axis=1)
+        enter, leave = xc[:, 0::2], xc[:, 1::2]
+        if leave.shape[1] < enter.shape[1]:
+            enter = enter[:, :leave.shape[1]]
+        ok = np.isfinite(leave) & (leave > enter)
+        ri, ci = np.nonzero(ok)
+        out_r.append((ri + b0).astype(np.int64))
+        out_a.append(enter[ri, ci].astype(np.int64))
+        out_b.append(leave[ri, ci].astype(np.int64))
+    return np.concatenate(out_r), np.concatenate(out_a), np.concatenate(out_b)
 
 
 def spans_to_pixels(rows, x_start, x_end, width: int | None = None):
@@ -344,7 +390,12 @@ def fill_area(fb: FrameBuffer, vertices, colour=1, interior: str = "SOLID", buff
         raise GKSError(83, "fill_area", f"interior style {interior!r} not one of {INTERIOR_STYLES}")
     if style == "HOLLOW":
         p0, p1 = _polygon_edges(vertices)
-        segs = np.rint(np.concatenate([p0, p1], axis=1)).astype(np.int64)
+        segs = np.rint(np.concatenate([p0, p1], axis=1))
+        n_pixels = float(np.sum(np.maximum(np.abs(segs[:, 2] - segs[:, 0]), np.abs(segs[:, 3] - segs[:, 1])) + 1))
+        if n_pixels > MAX_OUTLINE_PIXELS:
+            raise GKSError(300, "fill_area", f"the outline would need {n_pixels:,.0f} pixels; "
+                                             f"the budget is {MAX_OUTLINE_PIXELS:,}")
+        segs = segs.astype(np.int64)
         xs, ys, _, _ = bresenham_segments(segs)
         return plot(fb, xs, ys, colour, buffer, function="fill_area")
     if style == "PATTERN":
