@@ -220,6 +220,13 @@ class EmuSerial(SerialBase):
         return False
 
     # -- the cable
+    def set_faults(self, corrupt: float = 0.0, drop: float = 0.0, duplicate: float = 0.0, seed: int = 0) -> None:
+        """Change this end's fault injection from now on (a line that goes bad, or quiet, during a
+        session): the rates of the URL's options, new deterministic streams from ``seed``."""
+        rates = dict(corrupt=corrupt, drop=drop, duplicate=duplicate)
+        self._faults = (FaultInjector(**rates, seed=[seed, 0]), FaultInjector(**rates, seed=[seed, 1])) \
+            if any(rates.values()) else None
+
     @property
     def end(self) -> int:
         """0 for the first opener of NAME, 1 for the second."""

@@ -165,16 +165,23 @@ class GksConsumer:
         if not link.connected:
             self.outbox.clear()                 # nobody to answer (the host will reconnect)
             return
-        limit = link.peer_max_payload
+        limit = link.max_message                # v2: a whole message, cut into fragments on the line
         while self.outbox:
             items, size = [], 0
             while self.outbox and size + 2 + len(self.outbox[0]) <= limit:
                 item = self.outbox.popleft()
                 items.append(item)
                 size += 2 + len(item)
-            if not items:                       # cannot happen: a reply is well under a payload
-                self.outbox.popleft()
-                continue
+            if not items and len(self.outbox[0]) <= limit:
+                items.append(self.outbox.popleft())     # fits alone, as a REPLY
+            if not items:                       # longer than a version-1 frame: say so (300)
+                fid = int.from_bytes(self.outbox.popleft()[:2].ljust(2, b"\0"), "little")
+                for detail in ("reply longer than a frame", ""):
+                    err = error_reply(fid, 300, detail)
+                    if len(err) <= limit:
+                        self.outbox.appendleft(err)
+                        break
+                continue                        # (a frame too short for any reply: the host times out)
             if len(items) == 1:
                 ok = link.send(items[0], P.FrameType.REPLY)
             else:
