@@ -1,0 +1,35 @@
+"""``python -m tools.soak --seconds N``: every campaign runs, briefly, and the figures are honest."""
+import json
+
+import numpy as np
+
+from tools import soak
+
+
+def test_a_five_second_soak_prints_its_figures_and_finds_nothing_wrong(capsys):
+    status = soak.main(["--seconds", "5", "--seed", "3"])
+    report = json.loads(capsys.readouterr().out)
+    assert report["failures"] == [] and status == 0
+    assert report["soak_crashes"] == 0 and report["undetected_corruptions"] == 0 and report["noise_1pct_ok"]
+    assert report["fuzz_clients"] >= 2 and report["fuzz_replies"] > 0 and report["soak_frames"] > 500
+    assert report["noise_commands"] >= 100 and report["noise_retransmissions"] > 0     # the noise hit
+    assert report["damaged_frames"] >= 10_000                 # at least one block of 20,000 frames
+    assert report["corruption_passed"] + report["damaged_frames"] >= report["corruption_frames"]
+    assert report["tek_flood_bytes_accepted"] > 0
+    assert 0 < report["soak_max_rss_mb"] <= 300
+    assert report["total_s"] < 30
+
+
+def test_the_corruption_check_finds_a_frame_that_passes_but_differs():
+    """The counter is not blind: with no damage every frame passes and matches; a frame whose
+    CRC was recomputed over changed bytes (what an undetected corruption is) is counted."""
+    from firmware import protocol as P
+
+    rng = np.random.default_rng(1)
+    pool = [P.encode_command(P.FunctionId.DELETE_SEGMENT, s) for s in (1, 2, 3)]
+    damaged, passed, bad = soak.corruption_block(rng, 0, 1000, 0.0, pool)
+    assert (damaged, passed, bad) == (0, 1000, 0)
+    damaged, passed, bad = soak.corruption_block(rng, 0, 2000, 0.05, pool)
+    assert damaged > 1000 and passed + damaged >= 2000 and bad == 0
+    forged = P.encode_frame(P.FrameType.COMMAND, P.encode_command(P.FunctionId.DELETE_SEGMENT, 9), 5, 0)
+    assert soak.check_passed([P.FrameDecoder().feed(forged)[0]], 0, [(P.FrameType.COMMAND, pool[0])] * 10) == 1
