@@ -115,5 +115,19 @@ def test_the_comb_over_the_line_costs_little_and_changes_nothing_else(device):
     g.update_workstation(1)
     assert list(g._errors) == [] and g.inquire_segment_names() == [1, 2]   # the tube's few teeth, stored
     assert dt < 10.0 and peak_mb < 200, (dt, peak_mb)
+    # the worst a 4 KB frame can hold: the comb inside the tube, 255 teeth on every scan line
+    g.create_segment(3)
+    t0 = time.perf_counter()
+    tracemalloc.start()
+    ws.send(P.encode_points_command(P.FunctionId.FILL_AREA, comb(lo=0, hi=1023) / 1024.0), P.FunctionId.FILL_AREA)
+    ws.flush()
+    peak_mb = tracemalloc.get_traced_memory()[1] / 2**20
+    tracemalloc.stop()
+    dt = time.perf_counter() - t0
+    refused = g.take_errors()
+    assert [e.number for e in refused] == [301] and "do not fit" in str(refused[0])   # too big to store
+    assert dt < 10.0 and peak_mb < 200, (dt, peak_mb)
+    g.close_segment()
+    assert {1, 2} <= set(machine.display_file.names())                      # and nothing else lost
     g.deactivate_workstation(1)
     g.close_workstation(1)

@@ -1,15 +1,23 @@
 """``python -m tools.soak --seconds N``: every campaign runs, briefly, and the figures are honest."""
 import json
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 
 from tools import soak
 
 
-def test_a_five_second_soak_prints_its_figures_and_finds_nothing_wrong(capsys):
-    status = soak.main(["--seconds", "5", "--seed", "3"])
-    report = json.loads(capsys.readouterr().out)
-    assert report["failures"] == [] and status == 0
+def test_a_five_second_soak_prints_its_figures_and_finds_nothing_wrong():
+    """Run as from the command line (its own process: the peak RSS is the soak's alone)."""
+    root = Path(__file__).resolve().parents[2]
+    env = dict(os.environ, PYTHONPATH=str(root), SDL_VIDEODRIVER="dummy", SDL_AUDIODRIVER="dummy")
+    done = subprocess.run([sys.executable, "-m", "tools.soak", "--seconds", "5", "--seed", "3"], cwd=root, env=env,
+                          capture_output=True, text=True, timeout=120)
+    report = json.loads(done.stdout.strip().splitlines()[-1])
+    assert report["failures"] == [] and done.returncode == 0
     assert report["soak_crashes"] == 0 and report["undetected_corruptions"] == 0 and report["noise_1pct_ok"]
     assert report["fuzz_clients"] >= 2 and report["fuzz_replies"] > 0 and report["soak_frames"] > 500
     assert report["noise_commands"] >= 100 and report["noise_retransmissions"] > 0     # the noise hit
