@@ -23,7 +23,8 @@ long as it is given (issue 11, item 6).  Campaigns, in this order, sharing ``--s
 
 Printed: ``soak_frames`` (frames sent to served workstations), ``soak_crashes`` (a server
 thread that died, a decoder that raised, a probe host not served), ``soak_max_rss_mb``
-(``resource.getrusage`` peak of this process, hosts and servers together), ``noise_1pct_ok``,
+(the peak resident set of this process, hosts and servers together: ``VmHWM``, or
+``resource.getrusage`` where there is no /proc), ``noise_1pct_ok``,
 ``undetected_corruptions``, ``damaged_frames``, the seconds each campaign took, and counts.
 Exit status 0 when there was no crash, no undetected corruption and the noise run was exact.
 """
@@ -47,7 +48,16 @@ _names = itertools.count()
 
 
 def rss_mb() -> float:
-    """The process's peak resident set (Linux reports kilobytes)."""
+    """This process's peak resident set, MB: ``VmHWM`` of /proc/self/status where there is one
+    (``getrusage``'s ``ru_maxrss`` survives exec on Linux, so a soak started by a big process,
+    a test run, would report that process's peak), else ``resource.getrusage``."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024
+    except OSError:
+        pass
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     return peak / (1 << 20) if sys.platform == "darwin" else peak / 1024
 
@@ -511,18 +521,22 @@ def soak(seconds: float, seed: int = 0) -> dict:
     t = time.monotonic()
     fuzz_campaign(t + 0.25 * seconds, rng, report)
     took["fuzz_s"] = time.monotonic() - t
+    report["rss_after_fuzz_mb"] = round(rss_mb(), 1)
 
     t = time.monotonic()
     flood_campaign(t + 0.1 * seconds, report)
     took["floods_s"] = time.monotonic() - t
+    report["rss_after_floods_mb"] = round(rss_mb(), 1)
 
     t = time.monotonic()
     noise_campaign(10_000 if seconds >= 60 else max(100, int(50 * seconds)), report)
     took["noise_s"] = time.monotonic() - t
+    report["rss_after_noise_mb"] = round(rss_mb(), 1)
 
     t = time.monotonic()
     corruption_campaign(end, rng, report)
     took["corruption_s"] = time.monotonic() - t
+    report["rss_after_corruption_mb"] = round(rss_mb(), 1)
 
     report.update({k: round(v, 2) for k, v in took.items()})
     report["total_s"] = round(time.monotonic() - t0, 2)
