@@ -25,12 +25,14 @@ NEAR = np.array([0.0, 0.0, 1.0, 1.0])
 FAR = np.array([0.0, 0.0, -1.0, 1.0])
 
 
-def view_volume_planes(guard: float) -> list[np.ndarray]:
-    """Near, far, then the guard band's four sides (x, y within ``guard`` * w)."""
+def view_volume_planes(guard: float, guard_y: float | None = None) -> list[np.ndarray]:
+    """Near, far, then the guard band's four sides (x within ``guard`` * w, y within
+    ``guard_y`` * w, the same as x unless given)."""
     g = float(guard)
+    gy = g if guard_y is None else float(guard_y)
     return [NEAR, FAR,
             np.array([1.0, 0.0, 0.0, g]), np.array([-1.0, 0.0, 0.0, g]),
-            np.array([0.0, 1.0, 0.0, g]), np.array([0.0, -1.0, 0.0, g])]
+            np.array([0.0, 1.0, 0.0, gy]), np.array([0.0, -1.0, 0.0, gy])]
 
 
 def clip_triangles(attrs: np.ndarray, ids: np.ndarray, planes, counters: dict | None = None):
