@@ -19,6 +19,14 @@ on the display hardware:
   edges clipped against nearer faces) as MOVE_ABS/LINE_ABS words in the segment, with the view
   and projection in force when the MESH arrives, in the polyline colour and the intensity.
 
+On the **gpu** board (its renderer an ``SMRenderer``) the meshes go through ``firmware.sm.pipeline3d``:
+the vertex and fragment stages run as SIMT kernels on the board's SMs, straight into the draw
+buffer in their DRAM (the Z-buffer after the 2-D work items), set-up and binning on the
+controller, for flat and Gouraud shading with the Z-buffer, back-face removal alone (depth test
+off, submission order) or painter's (the controller's depth sort, depth test off).  Phong
+shading and Warnock's method have no kernel: those frames are the controller's, as on ``raster``.
+``sm_frame3d`` is the last SM frame (its cycles and counters), ``last_frame3d`` stays None then.
+
 Either way delete, rename and visibility of the segment apply as for any segment: the raster's
 meshes follow the segment store's events; the vector's are the segment's own words.  Segment
 transformations (2-D) do not move a raster's meshes (stated limitation).
@@ -74,6 +82,8 @@ class ThreeD:
         self.meshes: dict[int, list[Mesh]] = {}           # segment name -> its meshes (raster family)
         self._palette_loaded: list | bool = False      # the colour table saved while 3-3-2 is loaded
         self.last_frame3d = None
+        self.sm_frame3d = None
+        self._sm3d = None                                # firmware.sm.pipeline3d.SMPipeline3D (gpu board)
         if self._raster3d is not None:
             self._raster3d.scene3d = self._draw_meshes
         self.store.listeners.append(self._segment_event_3d)
@@ -217,13 +227,58 @@ class ThreeD:
         return render(mesh, self.view3d, self.projection3d, width, height, self.lighting3d(),
                       shading=self.shading3d, method=self.method3d)
 
+    def on_the_sm(self, renderer) -> bool:
+        """Whether this frame's meshes run as kernels on the SMs (the gpu board, a kernel for the
+        shading and the method)."""
+        return (getattr(renderer, "gpu", None) is not None and self.shading3d in ("flat", "gouraud")
+                and self.method3d in ("zbuffer", "backface", "painter"))
+
+    def _draw_meshes_sm(self, renderer, col0: int, row0: int, side: int) -> bool:
+        """The visible meshes through the SMs into the draw buffer; False when there is none."""
+        from firmware.sm.pipeline3d import ColourTarget, FragmentOps, SMPipeline3D
+
+        meshes = self.visible_meshes()
+        if not meshes:
+            return False
+        fb = renderer.fb
+        if self._sm3d is None or self._sm3d.gpu is not renderer.gpu:
+            base = -(-renderer.work_base // 128) * 128
+            self._sm3d = SMPipeline3D(renderer.gpu, base, renderer.gpu.dram.size - base)
+        mesh = join_meshes(meshes)
+        mesh.material = self.material3d
+        # the square of the viewport inside the buffer (a viewport reaching past it is clipped
+        # by the scissor: the kernels write only pixels of the buffer)
+        x0, y0 = max(col0, 0), max(row0, 0)
+        x1, y1 = min(col0 + side, fb.width), min(row0 + side, fb.height)
+        base = fb.base_addresses[fb._buffer(None)] + row0 * fb.stride_bytes + col0
+        ops = FragmentOps(scissor=(x0 - col0, y0 - row0, x1 - x0, y1 - y0))
+        order = "submission"
+        if self.method3d != "zbuffer":
+            ops.depth_func, ops.depth_write = "always", False
+            order = "painter" if self.method3d == "painter" else "submission"
+        self.sm_frame3d = self._sm3d.render(mesh, self.view3d, self.projection3d, side, side, self.lighting3d(),
+                                            shading=self.shading3d, target=ColourTarget(base, fb.stride_bytes),
+                                            ops=ops, order=order)
+        fb.memory.touch()
+        return True
+
     def _draw_meshes(self, renderer) -> None:
         """``RasterWorkstation.scene3d``: after the 2-D pass, into the same draw buffer."""
         fb = renderer.fb
         col0, row0, side_w, side_h = ((0, 0, fb.width, fb.height) if renderer.viewport is None
                                       else (renderer.viewport[0], renderer.viewport[1],
                                             renderer.viewport[2], renderer.viewport[2]))
-        frame = self.render_meshes(side_w, side_h)
+        if self.on_the_sm(renderer) and fb.bits_per_pixel == 8 and side_w == side_h:
+            self.last_frame3d = None
+            shown = self._draw_meshes_sm(renderer, col0, row0, side_w)
+            if shown:
+                self._load_palette_332(fb)
+                return
+            self.sm_frame3d = None
+            frame = None
+        else:
+            self.sm_frame3d = None
+            frame = self.render_meshes(side_w, side_h)
         self.last_frame3d = frame
         if frame is None:
             if self._palette_loaded is not False:     # the colour table as it was before the 3-D picture
@@ -238,9 +293,13 @@ class ThreeD:
         if fb.bits_per_pixel == 24:
             fb.write_pixels(xs, ys, frame.rgb_bytes()[rows, cols])
         elif fb.bits_per_pixel == 8:
-            if self._palette_loaded is False:
-                self._palette_loaded = [fb.colour_representation(i) for i in range(fb.colour_entries)]
-                for i, (r, g, b) in enumerate(palette_332()):
-                    fb.set_colour_representation(i, r, g, b)
+            self._load_palette_332(fb)
             fb.write_pixels(xs, ys, frame.colour_index()[rows, cols])
         # (a 1..4-bit frame buffer shows no 3-D picture: the raster boards' buffers are 8-bit)
+
+    def _load_palette_332(self, fb) -> None:
+        """The 3-3-2 palette into the colour table while a mesh is shown (the 2-D colours saved)."""
+        if self._palette_loaded is False:
+            self._palette_loaded = [fb.colour_representation(i) for i in range(fb.colour_entries)]
+            for i, (r, g, b) in enumerate(palette_332()):
+                fb.set_colour_representation(i, r, g, b)

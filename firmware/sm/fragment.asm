@@ -19,7 +19,8 @@
 ;    c = sum w_i (c_i / W_i) / sum w_i / W_i  (the controller stores c_i / W_i and 1 / W_i);
 ; 6. otherwise (late tests), in OpenGL's order: alpha test, stencil test (with its fail,
 ;    depth-fail and depth-pass operations, the write mask), depth test, depth write;
-; 7. blend: c = a c_src + (1 - a) c_dst (glBlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA));
+; 7. blend: c = a c_src + (1 - a) c_dst for red, green, blue (glBlendFunc(GL_SRC_ALPHA,
+;    GL_ONE_MINUS_SRC_ALPHA)); the alpha stored is the fragment's own;
 ; 8. the frame buffer: an 8-bit 3-3-2 colour index (STB) or 32-bit RGBA, red in the low byte (STG).
 ;
 ; Comparison functions are OpenGL's encodings' low three bits (gl.h: GL_NEVER 0x0200 ...
