@@ -291,3 +291,32 @@ def test_the_cube_scene_turns_a_lit_cube(device, options):
             pictures.append(_vectors(m.display_file.segment_words(30)))
         assert m.display_file.names() == [30]
     assert len(pictures[0]) and not np.array_equal(pictures[0], pictures[1])
+
+
+@pytest.mark.parametrize("shading", ["gouraud", "flat"])
+def test_on_the_gpu_board_the_cube_is_drawn_by_the_sms_kernels(shading):
+    g, machine, server = _served("gpu", timing=PREVIEW_160x120_60)
+    try:
+        launches = machine.board.gpu.launches
+        _scene(g, shading=shading)
+        interp = server.consumer.interpreter
+        sm = interp.sm_frame3d
+        assert sm is not None and interp.last_frame3d is None      # the SMs' frame, not the controller's
+        assert sm.counters["vertex_launches"] >= 1 and sm.counters["fragment_launches"] >= 1
+        assert machine.board.gpu.launches > launches
+        shown = _shown(machine)
+        expected = _expected_buffer(machine, _direct_frame(machine.firmware.renderer.viewport[2], shading))
+        # float32 vertex stage, float32 shading: coverage as the controller's but for a few edge
+        # pixels, colours within one level of each 3-3-2 channel
+        assert (shown > 0).sum() > 1000
+        assert ((shown > 0) != (expected > 0)).sum() <= 0.01 * (expected > 0).sum()
+        both = (shown > 0) & (expected > 0)
+        for shift, mask in ((5, 7), (2, 7), (0, 3)):
+            assert np.abs((shown[both] >> shift & mask) - (expected[both] >> shift & mask)).max() <= 1
+        # Phong has no kernel: that frame is the controller's
+        g.set_shading(1, "phong")
+        g.update_workstation(1)
+        _shown(machine)
+        assert interp.sm_frame3d is None and interp.last_frame3d is not None
+    finally:
+        g.emergency_close_gks()
