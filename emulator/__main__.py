@@ -24,7 +24,7 @@ from emulator import registry
 # The phosphors' names, for the help text; ``devices.phosphor`` (numpy) is imported only to use one.
 # A test checks that this is the table's list.
 PHOSPHOR_NAMES = ("P1", "P4", "P7", "P31", "P39", "P40")
-DEMO_SCENES = ("segments", "morph", "cube")          # emulator.demo.SCENES (a test checks they agree)
+DEMO_SCENES = ("segments", "morph", "cube", "teapot", "terrain")          # emulator.demo.SCENES (a test checks they agree)
 
 
 def _version() -> str:

@@ -219,7 +219,101 @@ def cube_step(machine: Machine, frame: int, frames: int = 120, spin_every: int =
         cube_frame(machine, frame * machine.refresh_period_ns / 1e9)
 
 
-SCENES = {"segments": (setup, step), "morph": (morph_setup, morph_step), "cube": (cube_setup, cube_step)}
+# ---------------------------------------------------------------- teapot and terrain (3-D, issue 13)
+# Two more lit, turning meshes in segments 30/31 as the cube: the Newell teapot (its 32 Bezier
+# patches, firmware.pipeline3d.teapot, 992 triangles) and a fractal terrain (the curves issue's
+# fractal surface, emulator.curves.fractal_surface: one triangle subdivided 5 times through
+# displaced edge midpoints, 1,024 triangles, coloured by height).  On the gpu board the SMs
+# draw them (vertex.asm, fragment.asm); the M key of the window cycles shading and method.
+_scene_meshes: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
+def teapot_mesh():
+    from firmware.pipeline3d.teapot import teapot
+
+    v, f = teapot(4, scale=0.42)
+    return v, f, np.array([0.86, 0.78, 0.58])
+
+
+def terrain_mesh(depth: int = 5, roughness: float = 0.06, seed: int = 7):
+    from emulator.curves import fractal_surface
+    from firmware.pipeline3d.pipeline import notes_normals
+
+    v, f = fractal_surface([(-1.5, 0.0, -1.1), (1.5, 0.0, -1.1), (0.0, 0.0, 1.5)], depth, roughness, seed)
+    v = np.asarray(v, dtype=np.float64).copy()
+    v[:, 1] = 2.5 * v[:, 1] - 0.1                 # the heights stand out; the corners stay near 0
+    tri = v[f]
+    up = notes_normals(tri[:, 0], tri[:, 1], tri[:, 2])[:, 1] > 0
+    f = f.copy()
+    f[up] = f[up][:, [0, 2, 1]]                   # clockwise seen from above (the notes' N points down)
+    h = tri[:, :, 1].mean(axis=1)
+    lo, hi = float(h.min()), float(h.max())
+    k = (h - lo) / max(hi - lo, 1e-9)
+    green, brown, snow = np.array([0.25, 0.6, 0.2]), np.array([0.55, 0.42, 0.25]), np.array([0.95, 0.95, 0.97])
+    col = np.where((k < 0.6)[:, None], green + (brown - green) * (k / 0.6)[:, None],
+                   brown + (snow - brown) * ((k - 0.6) / 0.4)[:, None])
+    return v, f, col
+
+
+def mesh_frame(machine: Machine, t_s: float, first: bool = False, deg_per_s: float = 30.0, tilt: float = 0.0) -> None:
+    """The scene's mesh turned to ``t_s`` seconds about y, double-buffered in segments 30/31."""
+    from firmware.pipeline3d import Mesh, rotate
+
+    interp = _cube_interpreters[machine]
+    v, f, colours = _scene_meshes[machine]
+    m = rotate(deg_per_s * t_s, (0, 1, 0)) @ rotate(tilt, (1, 0, 0))
+    with machine.at_sync() as store:
+        store.create_segment(CUBE_NEXT)
+        store.set_visibility(CUBE_NEXT, False)
+        interp.store_mesh(Mesh(v @ m[:3, :3].T, f, colours=colours))
+        store.close_segment()
+        if not first:
+            store.delete_segment(CUBE)
+        store.rename_segment(CUBE_NEXT, CUBE)
+        store.set_visibility(CUBE, True)
+
+
+def _mesh_scene(make, eye, deg_per_s: float, tilt: float):
+    def scene_setup(machine: Machine) -> None:
+        from firmware.interpreter import Interpreter
+        from firmware.pipeline3d import frustum, look_at
+
+        interp = _cube_interpreters[machine] = Interpreter(machine)
+        _scene_meshes[machine] = make()
+        interp.configure_3d(view=look_at(eye, (0.0, 0.0, 0.0)), projection=frustum(-0.5, 0.5, -0.5, 0.5, 1.5, 12.0),
+                            lights={0: ("ambient", (0, 0, 0), (0.25, 0.25, 0.28)),
+                                    1: ("point", (3.0, 4.0, 5.0), (1.0, 1.0, 0.95)),
+                                    2: ("distant", (-1.0, 0.6, 0.4), (0.3, 0.3, 0.35))},
+                            shading="gouraud", method="zbuffer")
+        mesh_frame(machine, 0.0, first=True, deg_per_s=deg_per_s, tilt=tilt)
+
+    def scene_step(machine: Machine, frame: int, frames: int = 120, spin_every: int = 2) -> None:
+        if frame % spin_every == 0:
+            mesh_frame(machine, frame * machine.refresh_period_ns / 1e9, deg_per_s=deg_per_s, tilt=tilt)
+
+    return scene_setup, scene_step
+
+
+# shading and hidden-surface method in the order the window's M key steps through them
+CYCLE_3D = (("gouraud", "zbuffer"), ("flat", "zbuffer"), ("phong", "zbuffer"), ("gouraud", "painter"),
+            ("gouraud", "backface"), ("gouraud", "warnock"))
+
+
+def cycle_3d(machine: Machine) -> str | None:
+    """The next (shading, method) of ``CYCLE_3D`` for a 3-D scene's workstation (None: no 3-D scene)."""
+    interp = _cube_interpreters.get(machine)
+    if interp is None:
+        return None
+    now = (interp.shading3d, interp.method3d)
+    shading, method = CYCLE_3D[(CYCLE_3D.index(now) + 1) % len(CYCLE_3D) if now in CYCLE_3D else 0]
+    with machine.at_sync():
+        interp.configure_3d(shading=shading, method=method)
+    return f"3-D: {shading} shading, {method}"
+
+
+SCENES = {"segments": (setup, step), "morph": (morph_setup, morph_step), "cube": (cube_setup, cube_step),
+          "teapot": _mesh_scene(teapot_mesh, (0.0, 1.4, 4.2), 30.0, 0.0),
+          "terrain": _mesh_scene(terrain_mesh, (0.0, 2.2, 3.4), 12.0, 0.0)}
 
 
 def run_demo(machine: Machine, frames: int = 120, spin_every: int | None = None, on_frame=None, run=None,
@@ -229,7 +323,8 @@ def run_demo(machine: Machine, frames: int = 120, spin_every: int | None = None,
     ``on_frame(machine, frame)`` is called after each refresh period (the window uses it);
     ``run(machine, ns)`` runs each period instead of ``machine.run`` (a recorder stops on the way);
     ``scene``: "segments" (the display file of segments above), "morph" (keyframes and morphing)
-    or "cube" (a lit cube turning: rendered on a raster, hidden-line vectors on a vector tube).
+    or "cube" (a lit cube turning: rendered on a raster, hidden-line vectors on a vector tube),
+    "teapot" (the Newell teapot) or "terrain" (a fractal surface), turning the same way.
     """
     scene_setup, scene_step = SCENES[scene]
     scene_setup(machine)

@@ -34,6 +34,7 @@ help overlay shows)::
     R      start / stop recording an animation (simulated time)  F  full screen
     L T G  listing / segment table / registers panel           H ?  this help
     Tab    next workstation        W  tiles / tabs             Esc Q  quit
+    M      a 3-D demo scene: next shading / hidden-surface method
 
 The mouse is a light pen on the tube under it: its position is stored on the
 view (``View.pen``, screen units, y up), drawn as a crosshair and handed to the
@@ -77,6 +78,7 @@ KEY_HELP = (
     ("G", "registers and counters panel"),
     ("Tab", "focus the next workstation"),
     ("W", "tiles / tabs"),
+    ("M", "3-D scene: next shading / hidden-surface method"),
     ("H  ?", "this help"),
     ("mouse", "light pen (crosshair); a served workstation's GKS locator"),
     ("F1..F12", "a served workstation's GKS CHOICE 1..12"),
@@ -254,6 +256,9 @@ class Window:
             self.focus = (self.focus + (-1 if shift else 1)) % len(self.views)
         elif key == "w":
             self.layout = "tabs" if self.layout == "tiles" else "tiles"
+        elif key == "m":
+            from emulator.demo import cycle_3d          # a 3-D demo scene: next shading / method
+            return cycle_3d(v.machine)
         elif key in ("escape", "q"):
             self.running = False
         return None

@@ -109,3 +109,57 @@ def run() -> dict:
 if __name__ == "__main__":
     import json
     print(json.dumps(run()))
+
+
+# ---------------------------------------------------------------- 3-D frames on the SMs (issue 13)
+# ``python -m tools.bench sm`` also gives
+#   sm_frame_320_s           wall seconds for one 320 x 240 frame of the 1,000-triangle sphere of
+#                            ``tools.bench three_d`` (Gouraud, two lights, the Z-buffer) through
+#                            firmware.sm.pipeline3d: vertex.asm and fragment.asm simulated cycle by
+#                            cycle on 2 SMs, set-up and binning on the controller; best of 3
+#   sm_frame_vs_reference    that divided by the test suite's plain numpy reference renderer
+#                            (tests/firmware/test_pipeline3d.reference_zbuffer) on the same
+#                            triangles, same run, best of 3 (what the cycle model costs)
+#   sm_frame_320_cycles      the SMs' cycles for that frame (vertex + fragment launches: simulated
+#                            time, the same every run)
+def frame3d(repeats: int = 3) -> dict:
+    import numpy as np
+
+    from firmware.pipeline3d import DistantLight, Lighting, Mesh, PointLight, look_at, perspective, project_vertices
+    from firmware.pipeline3d.shapes import sphere
+    from firmware.sm.pipeline3d import ColourTarget, SMPipeline3D
+    from tests.firmware.test_pipeline3d import reference_zbuffer
+
+    W, H = 320, 240
+    v, f = sphere()
+    mesh = Mesh(v, f, colours=(0.9, 0.5, 0.2))
+    lights = Lighting(ambient=(0.3, 0.3, 0.3), lights=[PointLight((3, 4, 5)), DistantLight((-1, 0.5, 1))])
+    view = look_at((0, 0.4, 2.6), (0, 0, 0))
+    proj = perspective(60, W / H, 0.5, 10)
+    fb_bytes = W * H                                      # an 8-bit 3-3-2 frame buffer at DRAM byte 0
+    best, cycles = float("inf"), None
+    for _ in range(repeats):
+        gpu = GPU(SMConfig(), n_sms=2, memory=4 << 20)
+        pipe = SMPipeline3D(gpu, -(-fb_bytes // 128) * 128, (4 << 20) - (-(-fb_bytes // 128) * 128))
+        t0 = time.perf_counter()
+        frame = pipe.render(mesh, view, proj, W, H, lights, shading="gouraud", target=ColourTarget(0, W, "332"))
+        best = min(best, time.perf_counter() - t0)
+        cycles = frame.cycles
+    window = project_vertices(mesh.vertices, view, proj, W, H)[mesh.faces]
+    ref = float("inf")
+    for _ in range(3):
+        t0 = time.perf_counter()
+        reference_zbuffer(window, W, H)
+        ref = min(ref, time.perf_counter() - t0)
+    del np
+    return {"sm_frame_320_s": round(best, 3), "sm_frame_vs_reference": round(best / ref, 2),
+            "sm_frame_320_cycles": int(cycles)}
+
+
+_run_2d = run
+
+
+def run() -> dict:          # noqa: F811  (the 2-D figures above, then the 3-D frame's)
+    out = _run_2d()
+    out.update(frame3d())
+    return out
