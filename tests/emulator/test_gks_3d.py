@@ -320,3 +320,52 @@ def test_on_the_gpu_board_the_cube_is_drawn_by_the_sms_kernels(shading):
         assert interp.sm_frame3d is None and interp.last_frame3d is not None
     finally:
         g.emergency_close_gks()
+
+
+def test_the_teapot_is_newells_32_patches_tessellated_and_closed_where_the_data_is():
+    from firmware.pipeline3d.pipeline import notes_normals
+    from firmware.pipeline3d.teapot import CONTROL_POINTS, PATCHES, teapot
+
+    assert CONTROL_POINTS.shape == (306, 3) and PATCHES.shape == (32, 16) and PATCHES.max() == 305
+    v, f = teapot(4)
+    assert len(f) == 32 * 2 * 16 - 8 * 4 == 992            # the poles of the lid and bottom: no slivers
+    # the body (its side, away from spout and handle) faces outwards in the notes' order
+    tri = v[f]
+    out = -notes_normals(tri[:, 0], tri[:, 1], tri[:, 2])
+    c = tri.mean(axis=1)
+    radial = c * [1, 0, 1]
+    side = (np.linalg.norm(radial, axis=1) > 0.55) & (np.abs(c[:, 0]) < 0.7)
+    assert side.sum() > 100 and np.mean(np.sum(out[side] * radial[side], axis=1) > 0) > 0.95
+    assert np.all(out[c[:, 1] < -0.52][:, 1] < 0)           # the bottom faces down
+
+
+@pytest.mark.parametrize("scene", ["teapot", "terrain"])
+def test_the_teapot_and_terrain_scenes_turn_on_a_raster_and_on_the_sms(scene):
+    from emulator.demo import _cube_interpreters, run_demo
+
+    pictures = []
+    for device in ("raster", "gpu"):
+        m = run_demo(Machine(device, timing=PREVIEW_160x120_60), frames=2, scene=scene)
+        fb = m.framebuffer
+        pictures.append(fb.pixels(fb.draw_buffer if fb.swap_pending else fb.displayed))
+        assert m.display_file.names() == [30]
+        interp = _cube_interpreters[m]
+        assert (interp.sm_frame3d is not None) == (device == "gpu")
+        assert (pictures[-1] > 0).sum() > 1500
+    # the SMs' picture is the controller's but for float32 rounding at a few edge pixels
+    assert ((pictures[0] > 0) != (pictures[1] > 0)).sum() < 0.02 * (pictures[0] > 0).sum()
+
+
+def test_the_m_key_cycles_shading_and_hidden_surface_method():
+    from emulator.demo import CYCLE_3D, _cube_interpreters, cycle_3d, run_demo
+
+    m = run_demo(Machine("raster", timing=PREVIEW_160x120_60), frames=1, scene="cube")
+    interp = _cube_interpreters[m]
+    seen = []
+    before = m.firmware.regenerations
+    for _ in CYCLE_3D:
+        assert cycle_3d(m).startswith("3-D: ")
+        seen.append((interp.shading3d, interp.method3d))
+    assert seen[-1] == CYCLE_3D[0] and set(seen) == set(CYCLE_3D)
+    assert m.firmware.regenerations == before + len(CYCLE_3D)          # each one re-renders the picture
+    assert cycle_3d(Machine("raster", timing=PREVIEW_160x120_60)) is None   # not a 3-D scene: nothing

@@ -589,3 +589,14 @@ def test_the_mouse_and_function_keys_are_a_served_workstations_gks_input(make_wi
         assert g.get_choice() == (gks.OK, 3)
     finally:
         g.emergency_close_gks()
+
+
+def test_m_steps_a_3d_scenes_shading_and_method(make_window):
+    from devices.raster_scan import PREVIEW_160x120_60
+    from emulator.demo import _cube_interpreters, run_demo
+
+    m = run_demo(Machine("raster", timing=PREVIEW_160x120_60), frames=1, scene="cube")
+    win = make_window([m])
+    assert win.handle_key("m") == "3-D: flat shading, zbuffer"
+    assert _cube_interpreters[m].shading3d == "flat"
+    assert any(k == "M" for k, _ in W.KEY_HELP)
