@@ -39,3 +39,28 @@ def sphere(n_lat: int = 21, n_lon: int = 25, radius: float = 1.0):
     faces += [np.stack([a, b, c], axis=-1).reshape(-1, 3), np.stack([a, c, d], axis=-1).reshape(-1, 3)]
     f = np.concatenate(faces).astype(np.int64)
     return v, orient_outward(v, f)
+
+
+def cyclic_strips():
+    """(vertices, faces, colours): three strips along the sides of a triangle, overlapping at the
+    corners; each one near at its head (z = -4) and far at its tail (z = -7), so at every corner
+    the strip arriving is in front of the strip leaving: A over B, B over C, C over A -- no depth
+    order of whole polygons paints it right (the painter's algorithm's cyclic-overlap failure)."""
+    corners = [np.array([np.cos(a), np.sin(a)]) * 2.2 for a in np.radians([90, 210, 330])]
+    verts, faces = [], []
+    for k in range(3):
+        tail, head = corners[k], corners[(k + 1) % 3]
+        u = (head - tail) / np.linalg.norm(head - tail)
+        n = np.array([-u[1], u[0]]) * 0.45
+        t0, h0 = tail - 0.9 * u, head + 0.9 * u
+        quad = [(*(t0 + n), -7.0), (*(h0 + n), -4.0), (*(h0 - n), -4.0), (*(t0 - n), -7.0)]
+        b = len(verts)
+        verts += quad
+        faces += [[b, b + 1, b + 2], [b, b + 2, b + 3]]
+    return np.array(verts, float), np.array(faces, dtype=np.int64), np.repeat(np.eye(3), 2, axis=0)
+
+
+def piercing_pair():
+    """(vertices, faces): one triangle passing through another (the painter's other failure)."""
+    v = [[-2, -1.5, -5], [2, -1.5, -5], [0, 1.8, -5], [-1.5, 0, -3.5], [1.5, 0.3, -7], [1.5, -0.6, -7]]
+    return np.array(v, float), np.array([[0, 1, 2], [3, 4, 5]], dtype=np.int64)

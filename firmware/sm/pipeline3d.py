@@ -267,12 +267,13 @@ class SMPipeline3D:
     def render(self, mesh: Mesh, view, projection, width: int, height: int, lighting: Lighting | None = None,
                shading: str = "gouraud", target: ColourTarget | None = None, ops: FragmentOps | None = None,
                order: str = "submission", model=None, alpha=None, clear_depth: bool = True,
-               clear_stencil: int | None = 0) -> SMFrame:
+               clear_stencil: int | None = 0, cull: bool = True) -> SMFrame:
         """Render ``mesh`` into ``target`` (``width`` x ``height`` pixels), returning an ``SMFrame``.
 
         ``shading``: "flat" or "gouraud".  ``order``: "submission" (as given) or "painter" (the
         controller sorts the set-up triangles farthest first, the notes' depth sort; use it with
         depth function "always").  ``alpha``: per-face alpha (F,) or one value (default 1).
+        ``cull``: the notes' back-face test (False: both sides drawn, as ``pipeline3d.render``'s).
         """
         if shading not in ("flat", "gouraud"):
             raise ValueError(f"the SM shades 'flat' or 'gouraud', not {shading!r} (Phong runs on the controller)")
@@ -315,7 +316,7 @@ class SMPipeline3D:
         # 2. primitive assembly and back-face culling on the controller
         f = mesh.faces
         counters["faces"] = len(f)
-        back = back_faces(eye[f], persp)
+        back = back_faces(eye[f], persp) if cull else np.zeros(len(f), dtype=bool)
         counters["back_faces_culled"] = int(back.sum())
         face_ids = np.flatnonzero(~back)
         od = mesh.colours[face_ids]

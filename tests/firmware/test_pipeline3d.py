@@ -15,6 +15,7 @@ from firmware.pipeline3d import (METHODS, DistantLight, Lighting, Material, Mesh
                                  ortho, perspective, project_vertices, render, rotate, translate)
 from firmware.pipeline3d.clip import NEAR, clip_triangles
 from firmware.pipeline3d.raster import fragments, setup
+from firmware.pipeline3d import shapes
 from firmware.pipeline3d.shapes import cube, sphere
 from firmware.pipeline3d.transform import DEPTH_MAX
 
@@ -242,27 +243,14 @@ def test_lighting_terms_at_a_square_facing_a_distant_light():
 
 # ---------------------------------------------------------------- hidden-surface methods
 def cyclic_strips():
-    """Three strips along the sides of a triangle, overlapping at the corners; each one near
-    at its head and far at its tail, so at every corner the strip arriving is in front of the
-    strip leaving: A over B, B over C, C over A -- no depth order paints it right."""
-    corners = [np.array([np.cos(a), np.sin(a)]) * 2.2 for a in np.radians([90, 210, 330])]
-    verts, faces = [], []
-    for k in range(3):
-        tail, head = corners[k], corners[(k + 1) % 3]
-        u = (head - tail) / np.linalg.norm(head - tail)
-        n = np.array([-u[1], u[0]]) * 0.45
-        t0, h0 = tail - 0.9 * u, head + 0.9 * u
-        quad = [(*(t0 + n), -7.0), (*(h0 + n), -4.0), (*(h0 - n), -4.0), (*(t0 - n), -7.0)]
-        b = len(verts)
-        verts += quad
-        faces += [[b, b + 1, b + 2], [b, b + 2, b + 3]]
-    return Mesh(verts, faces, colours=np.repeat(np.eye(3), 2, axis=0))
+    """Three strips overlapping cyclically (``shapes.cyclic_strips``): A over B, B over C, C over A."""
+    v, f, c = shapes.cyclic_strips()
+    return Mesh(v, f, colours=c)
 
 
 def piercing_pair():
-    """One triangle passing through another."""
-    v = [[-2, -1.5, -5], [2, -1.5, -5], [0, 1.8, -5], [-1.5, 0, -3.5], [1.5, 0.3, -7], [1.5, -0.6, -7]]
-    return Mesh(v, [[0, 1, 2], [3, 4, 5]])
+    """One triangle passing through another (``shapes.piercing_pair``)."""
+    return Mesh(*shapes.piercing_pair())
 
 
 def test_painters_algorithm_fails_on_cyclic_overlap_and_piercing_where_the_zbuffer_does_not():
