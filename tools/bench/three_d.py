@@ -11,7 +11,8 @@
   three_d_frame_vs_reference     the first divided by the second
   three_d_<method>_320_s         the same frame with each hidden-surface method
   three_d_phong_320_s            the Z-buffer frame with Phong shading
-This is the controller's numpy pipeline, not the SM: no SIMT kernel runs (see docs/three_d.md).
+This is the controller's numpy pipeline, not the SM: the SMs' frame is `python -m tools.bench sm`'s
+``sm_frame_320_s`` (see docs/three_d.md).
 """
 from __future__ import annotations
 
