@@ -16,7 +16,7 @@
 ; 4. early depth test (when neither the alpha test nor the stencil test is on, so the result
 ;    cannot differ): the fragment is discarded before it is shaded;
 ; 5. colour (and alpha) interpolated perspective-correctly from the edge weights:
-;    c = sum w_i (c_i / W_i) / sum w_i / W_i  (the controller stores c_i / W_i and 1 / W_i);
+;    c = sum (w_i / W_i) c_i / sum w_i / W_i  (the controller stores 1 / W_i and c_i in 8 bits);
 ; 6. otherwise (late tests), in OpenGL's order: alpha test, stencil test (with its fail,
 ;    depth-fail and depth-pass operations, the write mask), depth test, depth write;
 ; 7. blend: c = a c_src + (1 - a) c_dst for red, green, blue (glBlendFunc(GL_SRC_ALPHA,
@@ -28,9 +28,10 @@
 ; compared with the stored one (alpha: with the reference; stencil: ref & mask with s & mask).
 ; Stencil operations: 0 keep, 1 zero, 2 replace, 3 incr (saturating), 4 decr (saturating), 5 invert.
 ;
-; Triangle record (32 words, 24 used): +0 (a_i | b_i << 16, C_i) for edges 0, 1, 2 (a_i, b_i 16-bit signed:
-;   w_i = 16 (a_i px + b_i py) + C_i), +24 zA zB zC, +36 1/W0 1/W1 1/W2, +48 (r g b)_0 / W0,
-;   (r g b)_1 / W1, (r g b)_2 / W2, +84 a_0 / W0, a_1 / W1, a_2 / W2.
+; Triangle record (16 words, 15 used): +0 (a_i | b_i << 16, C_i) for edges 0, 1, 2 (a_i, b_i 16-bit signed:
+;   w_i = 16 (a_i px + b_i py) + C_i), +24 zA zB zC, +36 1/W0 1/W1 1/W2, +48 the corners' colours,
+;   8 bits each: r | g << 8 | b << 16 | a << 24 (one load per corner: a load costs the simulated
+;   SM far more than the shifts that unpack it).
 ; Quad (1 word): triangle << 20 | y << 10 | x, the quad's coordinates (its top-left pixel / 2).
 ; Parameters: c[0] lanes (4 x quads), c[1] quads' byte address, c[2] triangles' byte address,
 ;   c[3] colour buffer's byte address (pixel 0, 0), c[4] its bytes per row, c[5] format (0: 3-3-2,
@@ -74,7 +75,7 @@
         ISETP.GE.U P0, R3, R4
     @P0 EXIT
 ; ---- 2. coverage: the edge functions
-        SHL   R5, R5, 7
+        SHL   R5, R5, 6
         LDC   R3, c[2]
         IADD  R5, R5, R3            ; my triangle's record
         LDG   R6, [R5+0]            ; a0 | b0 << 16
@@ -141,48 +142,69 @@
         AND   R3, R16, 16
         ISETP.NE P0, R3, R31
     @P0 STG   [R14+0], R13
-; ---- 5. perspective-correct colour
+; ---- 5. perspective-correct colour and alpha from the corners' 8-bit RGBA
 shade:  I2F   R8, R8
         I2F   R9, R9
         I2F   R10, R10
-        LDG   R3, [R5+36]
+        LDG   R3, [R5+36]           ; 1 / W0
         LDG   R4, [R5+40]
         LDG   R6, [R5+44]
-        LDG   R11, [R5+48]
-        LDG   R12, [R5+60]
-        LDG   R18, [R5+72]
-        LDG   R23, [R5+52]
-        LDG   R24, [R5+64]
-        LDG   R25, [R5+76]
-        LDG   R26, [R5+56]
-        LDG   R27, [R5+68]
-        LDG   R28, [R5+80]
-        FMUL  R7, R3, R8
-        FFMA  R7, R4, R9, R7
-        FFMA  R7, R6, R10, R7       ; sum w_i / W_i
+        LDG   R11, [R5+48]          ; corner 0: r | g << 8 | b << 16 | a << 24
+        LDG   R12, [R5+52]
+        LDG   R18, [R5+56]
+        FMUL  R8, R8, R3
+        FMUL  R9, R9, R4
+        FMUL  R10, R10, R6          ; w_i / W_i
+        FADD  R7, R8, R9
+        FADD  R7, R7, R10
         RCP   R7, R7
+        LI    R3, 0.003921569       ; 1 / 255
+        FMUL  R7, R7, R3
         FMUL  R8, R8, R7
         FMUL  R9, R9, R7
-        FMUL  R10, R10, R7
-        FMUL  R19, R11, R8
-        FFMA  R19, R12, R9, R19
-        FFMA  R19, R18, R10, R19    ; red
-        FMUL  R20, R23, R8
-        FFMA  R20, R24, R9, R20
-        FFMA  R20, R25, R10, R20    ; green
-        FMUL  R21, R26, R8
-        FFMA  R21, R27, R9, R21
-        FFMA  R21, R28, R10, R21    ; blue
-        LI    R22, 1.0              ; alpha
-        AND   R3, R16, 10
-        ISETP.EQ P1, R3, R31
-    @P1 BRA   tests                 ; neither the alpha test nor blending: alpha unused
-        LDG   R11, [R5+84]
-        LDG   R12, [R5+88]
-        LDG   R18, [R5+92]
-        FMUL  R22, R11, R8
-        FFMA  R22, R12, R9, R22
-        FFMA  R22, R18, R10, R22
+        FMUL  R10, R10, R7          ; the weights, over 255
+        AND   R3, R11, 255
+        I2F   R3, R3
+        FMUL  R19, R3, R8
+        AND   R3, R12, 255
+        I2F   R3, R3
+        FFMA  R19, R3, R9, R19
+        AND   R3, R18, 255
+        I2F   R3, R3
+        FFMA  R19, R3, R10, R19     ; red
+        SHR   R3, R11, 8
+        AND   R3, R3, 255
+        I2F   R3, R3
+        FMUL  R20, R3, R8
+        SHR   R3, R12, 8
+        AND   R3, R3, 255
+        I2F   R3, R3
+        FFMA  R20, R3, R9, R20
+        SHR   R3, R18, 8
+        AND   R3, R3, 255
+        I2F   R3, R3
+        FFMA  R20, R3, R10, R20     ; green
+        SHR   R3, R11, 16
+        AND   R3, R3, 255
+        I2F   R3, R3
+        FMUL  R21, R3, R8
+        SHR   R3, R12, 16
+        AND   R3, R3, 255
+        I2F   R3, R3
+        FFMA  R21, R3, R9, R21
+        SHR   R3, R18, 16
+        AND   R3, R3, 255
+        I2F   R3, R3
+        FFMA  R21, R3, R10, R21     ; blue
+        SHR   R3, R11, 24
+        I2F   R3, R3
+        FMUL  R22, R3, R8
+        SHR   R3, R12, 24
+        I2F   R3, R3
+        FFMA  R22, R3, R9, R22
+        SHR   R3, R18, 24
+        I2F   R3, R3
+        FFMA  R22, R3, R10, R22     ; alpha
 ; ---- 6. late tests, in OpenGL's order
 tests:  AND   R3, R16, 1
         ISETP.NE P1, R3, R31

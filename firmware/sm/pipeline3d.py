@@ -12,9 +12,10 @@ set-up and binning on the board's controller (numpy), in the notes' (OpenGL's) o
    functions, the top-left rule; per triangle a 32-word record: the edge functions in pixel
    units with the pixel centre and the top-left rule folded into the constant (covered: every
    w_i >= 0), the depth plane in 1/64 depth units anchored at the triangle's bounding box
-   (``depth_planes``), 1/W and colour/W of the corners (perspective-correct interpolation);
-4. **binning** (controller): each triangle's 2x2 quads whose samples its three edges may all
-   include (a conservative test per edge at the quad's best corner); a quad a triangle shares
+   (``depth_planes``), 1/W of the corners (perspective-correct interpolation) and their
+   colour and alpha, 8 bits each;
+4. **binning** (controller): each triangle's 2x2 quads with a sample inside its three edges
+   (the rasteriser's quad test; the kernel's lanes test their samples again); a quad a triangle shares
    with an earlier triangle goes to a later launch (the k-th triangle touching a quad goes to
    launch k), so no launch holds a quad twice -- no two lanes of a launch touch one pixel, and
    at every pixel the triangles arrive in submission order (OpenGL's ordering rule) without
@@ -47,7 +48,7 @@ from firmware.pipeline3d.transform import DEPTH_MAX, SUBPIXEL, is_perspective, n
 from firmware.sm.renderer import load_kernel
 
 BLOCK_THREADS = 128
-RECORD_WORDS = 32                  # one triangle's set-up record (24 words used; 128 bytes: one DRAM line)
+RECORD_WORDS = 16                  # one triangle's set-up record (15 words used; 64 bytes)
 MAX_CHUNK_TRIANGLES = 1 << 12      # a quad word holds its triangle in 12 bits (x, y in 10 each)
 DEPTH_FRACTION_BITS = 6            # the depth plane's integers are 1/64 of a depth unit
 MAX_LIGHTS = 16
@@ -376,10 +377,9 @@ class SMPipeline3D:
             rec[:, 2 * i + 1] = _u32(C[:, i])
         za, zb, zc = depth_planes(s)
         rec[:, 6], rec[:, 7], rec[:, 8] = _u32(za), _u32(zb), _u32(zc)
-        k = 1.0 / attrs[..., 3]
-        rec[:, 9:12] = _f32_bits(k)
-        rec[:, 12:21] = _f32_bits((attrs[..., 4:7] * k[..., None]).reshape(T, 9))
-        rec[:, 21:24] = _f32_bits(attrs[..., 7] * k)
+        rec[:, 9:12] = _f32_bits(1.0 / attrs[..., 3])
+        c8 = np.rint(np.clip(attrs[..., 4:8], 0.0, 1.0) * 255).astype(np.uint32)       # (T, 3, 4) RGBA
+        rec[:, 12:15] = c8[..., 0] | c8[..., 1] << 8 | c8[..., 2] << 16 | c8[..., 3] << 24
         return rec
 
     @staticmethod
@@ -456,13 +456,16 @@ class SMPipeline3D:
         off = np.arange(n) - np.repeat(np.cumsum(cnt) - cnt, cnt)
         qx = qx0[local] + off % nqx[local]
         qy = qy0[local] + off // nqx[local]
-        # conservative test: each edge's largest value over the quad's four samples
+        # the rasteriser's quad test: a quad goes to the SMs when one of its four samples is
+        # inside all three edges (the kernel tests each sample again: its lanes' coverage)
         EA, EB, EC = self.edge_functions(records[start:stop])
-        keep = np.ones(n, dtype=bool)
-        for i in range(3):
-            A, B, C = EA[local, i], EB[local, i], EC[local, i]
-            best = A * (2 * qx) + B * (2 * qy) + C + np.maximum(A, 0) + np.maximum(B, 0)
-            keep &= best >= 0
+        keep = np.zeros(n, dtype=bool)
+        for dx, dy in ((0, 0), (1, 0), (0, 1), (1, 1)):
+            px, py = 2 * qx + dx, 2 * qy + dy
+            inside = np.ones(n, dtype=bool)
+            for i in range(3):
+                inside &= EA[local, i] * px + EB[local, i] * py + EC[local, i] >= 0
+            keep |= inside
         local, qx, qy = local[keep], qx[keep], qy[keep]
         counters["quads_tested"] = counters.get("quads_tested", 0) + n
         counters["quads"] = counters.get("quads", 0) + len(local)
