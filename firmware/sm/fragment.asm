@@ -35,17 +35,20 @@
 ; Quad (1 word): triangle << 20 | y << 10 | x, the quad's coordinates (its top-left pixel / 2).
 ; Parameters: c[0] lanes (4 x quads), c[1] quads' byte address, c[2] triangles' byte address,
 ;   c[3] colour buffer's byte address (pixel 0, 0), c[4] its bytes per row, c[5] format (0: 3-3-2,
-;   1: RGBA), c[6] depth buffer's byte address, c[7] its bytes per row, c[8] scissor x, c[9] width,
-;   c[10] y, c[11] height, c[12] flags (1 early depth, 2 alpha test, 4 stencil test, 8 blend,
+;   1: RGBA), c[6] depth buffer's byte address, c[7] its bytes per row, c[8] scissor x0, c[9] x1,
+;   c[10] y0, c[11] y1, c[12] flags (1 early depth, 2 alpha test, 4 stencil test, 8 blend,
 ;   16 depth write), c[13] depth function, c[14] alpha function, c[15] alpha reference (float),
 ;   c[16] stencil function, c[17] reference, c[18] compare mask, c[19] write mask, c[20] fail op,
 ;   c[21] depth-fail op, c[22] depth-pass op, c[23] stencil buffer's byte address (words),
-;   c[24] its bytes per row.
+;   c[24] its bytes per row, c[25] 1: the fast path (early depth test, no blending, 3-3-2).
+; The scissor is given by its first and last column and row (c[9], c[11]: the last, inclusive).
+;
+; Cost: the simulator spends most on memory instructions and on guarded branches and exits (each
+; first runs the warps' deferred arithmetic), so the record is loaded in one burst, scissor and
+; coverage share one exit, the early test needs no branch, and the controller pads the quads to
+; whole blocks with quads of a null triangle (every w = -1) instead of a bound check.
 
         S2R   R0, SR_GTID
-        LDC   R1, c[0]
-        ISETP.GE P0, R0, R1
-    @P0 EXIT                        ; threads past the last quad
         MOVI  R31, 0
         SHR   R3, R0, 2             ; my quad
         SHL   R3, R3, 2
@@ -62,311 +65,321 @@
         AND   R7, R7, 1023
         SHL   R7, R7, 1
         IADD  R2, R2, R7            ; py
-        SHR   R5, R6, 20            ; my triangle
-; ---- 1. scissor
-        LDC   R3, c[8]
-        ISUB  R3, R1, R3
-        LDC   R4, c[9]
-        ISETP.GE.U P0, R3, R4
-    @P0 EXIT
-        LDC   R3, c[10]
-        ISUB  R3, R2, R3
-        LDC   R4, c[11]
-        ISETP.GE.U P0, R3, R4
-    @P0 EXIT
-; ---- 2. coverage: the edge functions
+        SHR   R5, R6, 20
         SHL   R5, R5, 6
         LDC   R3, c[2]
         IADD  R5, R5, R3            ; my triangle's record
+        LDC   R3, c[7]
+        LDC   R4, c[6]
+        IMAD  R14, R2, R3, R4
+        SHL   R3, R1, 2
+        IADD  R14, R14, R3          ; my depth word
         LDG   R6, [R5+0]            ; a0 | b0 << 16
-        LDG   R8, [R5+4]            ; C0
-        LDG   R7, [R5+8]
+        LDG   R7, [R5+4]            ; C0
+        LDG   R8, [R5+8]
         LDG   R9, [R5+12]
-        LDG   R11, [R5+16]
-        LDG   R10, [R5+20]
+        LDG   R10, [R5+16]
+        LDG   R11, [R5+20]
+        LDG   R12, [R5+24]          ; zA
+        LDG   R13, [R5+28]          ; zB
+        LDG   R15, [R5+32]          ; zC
+        LDG   R17, [R5+36]          ; 1 / W0
+        LDG   R18, [R5+40]
+        LDG   R19, [R5+44]
+        LDG   R20, [R5+48]          ; corner 0: r | g << 8 | b << 16 | a << 24
+        LDG   R21, [R5+52]
+        LDG   R22, [R5+56]
+        LDG   R16, [R14+0]          ; d, the Z-buffer's
+; ---- 1. and 2. scissor and coverage: every edge function and every scissor side >= 0
         SHL   R3, R6, 16
         SRA   R3, R3, 16
         SRA   R6, R6, 16
         IMUL  R3, R3, R1
         IMAD  R3, R6, R2, R3
         SHL   R3, R3, 4
-        IADD  R8, R8, R3            ; w0 = 16 (a0 px + b0 py) + C0
-        SHL   R3, R7, 16
+        IADD  R7, R7, R3            ; w0 = 16 (a0 px + b0 py) + C0
+        SHL   R3, R8, 16
         SRA   R3, R3, 16
-        SRA   R7, R7, 16
+        SRA   R8, R8, 16
         IMUL  R3, R3, R1
-        IMAD  R3, R7, R2, R3
+        IMAD  R3, R8, R2, R3
         SHL   R3, R3, 4
         IADD  R9, R9, R3            ; w1
-        SHL   R3, R11, 16
+        SHL   R3, R10, 16
         SRA   R3, R3, 16
-        SRA   R11, R11, 16
+        SRA   R10, R10, 16
         IMUL  R3, R3, R1
-        IMAD  R3, R11, R2, R3
+        IMAD  R3, R10, R2, R3
         SHL   R3, R3, 4
-        IADD  R10, R10, R3          ; w2
-        OR    R3, R8, R9
-        OR    R3, R3, R10
-        ISETP.LT P0, R3, R31
-    @P0 EXIT                        ; outside an edge: no fragment
-; ---- 3. depth
-        LDG   R11, [R5+24]
-        LDG   R12, [R5+28]
-        LDG   R13, [R5+32]
-        LDC   R3, c[7]
-        LDC   R4, c[6]
-        IMAD  R14, R2, R3, R4
-        SHL   R3, R1, 2
-        IADD  R14, R14, R3          ; my depth word
-        LDG   R15, [R14+0]          ; d
-        IMAD  R13, R12, R2, R13
-        IMAD  R13, R11, R1, R13
-        SRA   R13, R13, 6
-        IMAX  R13, R13, R31
-        LI    R12, 16777215
-        IMIN  R13, R13, R12         ; z
-        LDC   R16, c[12]            ; flags
-        LDC   R17, c[13]            ; depth function
-        AND   R3, R16, 1
-        ISETP.EQ P1, R3, R31
-    @P1 BRA   shade                 ; the tests come after shading
-; ---- 4. early depth test
-        ISETP.LT P2, R13, R15
-        ISETP.EQ P3, R13, R15
-        MOVI  R3, 4
-    @P2 MOVI  R3, 1
-    @P3 MOVI  R3, 2
-        AND   R3, R3, R17
-        ISETP.EQ P0, R3, R31
-    @P0 EXIT                        ; hidden: never shaded
-        AND   R3, R16, 16
-        ISETP.NE P0, R3, R31
-    @P0 STG   [R14+0], R13
+        IADD  R11, R11, R3          ; w2
+        OR    R23, R7, R9
+        OR    R23, R23, R11
+        LDC   R3, c[8]
+        ISUB  R4, R1, R3            ; px - x0
+        OR    R23, R23, R4
+        LDC   R3, c[9]
+        ISUB  R4, R3, R1            ; x1 - px
+        OR    R23, R23, R4
+        LDC   R3, c[10]
+        ISUB  R4, R2, R3
+        OR    R23, R23, R4
+        LDC   R3, c[11]
+        ISUB  R4, R3, R2
+        OR    R23, R23, R4
+        ISETP.LT P0, R23, R31
+    @P0 EXIT                        ; outside the scissor or an edge: no fragment
+; ---- 3. depth; 4. the early depth test
+        IMAD  R15, R13, R2, R15
+        IMAD  R15, R12, R1, R15
+        SRA   R15, R15, 6
+        IMAX  R15, R15, R31
+        LI    R3, 16777215
+        IMIN  R15, R15, R3          ; z
+        LDC   R24, c[12]            ; flags
+        LDC   R25, c[13]            ; depth function
+        ISETP.LT P2, R15, R16
+        ISETP.EQ P3, R15, R16
+        MOVI  R26, 4
+    @P2 MOVI  R26, 1
+    @P3 MOVI  R26, 2
+        AND   R26, R26, R25         ; not 0: the depth test passes
+        AND   R3, R24, 1
+        XOR   R4, R3, 1
+        OR    R4, R4, R26
+        ISETP.EQ P0, R4, R31
+    @P0 EXIT                        ; the early test failed: never shaded
+        AND   R3, R24, 17
+        MOVI  R4, 17
+        ISETP.EQ P0, R3, R4
+    @P0 STG   [R14+0], R15          ; early depth write
 ; ---- 5. perspective-correct colour and alpha from the corners' 8-bit RGBA
-shade:  I2F   R8, R8
+        I2F   R7, R7
         I2F   R9, R9
-        I2F   R10, R10
-        LDG   R3, [R5+36]           ; 1 / W0
-        LDG   R4, [R5+40]
-        LDG   R6, [R5+44]
-        LDG   R11, [R5+48]          ; corner 0: r | g << 8 | b << 16 | a << 24
-        LDG   R12, [R5+52]
-        LDG   R18, [R5+56]
-        FMUL  R8, R8, R3
-        FMUL  R9, R9, R4
-        FMUL  R10, R10, R6          ; w_i / W_i
-        FADD  R7, R8, R9
-        FADD  R7, R7, R10
-        RCP   R7, R7
-        LI    R3, 0.003921569       ; 1 / 255
+        I2F   R11, R11
+        FMUL  R7, R7, R17
+        FMUL  R9, R9, R18
+        FMUL  R11, R11, R19         ; w_i / W_i
+        FADD  R3, R7, R9
+        FADD  R3, R3, R11
+        RCP   R3, R3
+        LI    R4, 0.003921569       ; 1 / 255
+        FMUL  R3, R3, R4
         FMUL  R7, R7, R3
-        FMUL  R8, R8, R7
-        FMUL  R9, R9, R7
-        FMUL  R10, R10, R7          ; the weights, over 255
-        AND   R3, R11, 255
+        FMUL  R9, R9, R3
+        FMUL  R11, R11, R3          ; the weights, over 255
+        AND   R3, R20, 255
         I2F   R3, R3
-        FMUL  R19, R3, R8
-        AND   R3, R12, 255
+        FMUL  R27, R3, R7
+        AND   R3, R21, 255
         I2F   R3, R3
-        FFMA  R19, R3, R9, R19
-        AND   R3, R18, 255
+        FFMA  R27, R3, R9, R27
+        AND   R3, R22, 255
         I2F   R3, R3
-        FFMA  R19, R3, R10, R19     ; red
-        SHR   R3, R11, 8
+        FFMA  R27, R3, R11, R27     ; red
+        SHR   R3, R20, 8
         AND   R3, R3, 255
         I2F   R3, R3
-        FMUL  R20, R3, R8
-        SHR   R3, R12, 8
+        FMUL  R28, R3, R7
+        SHR   R3, R21, 8
         AND   R3, R3, 255
         I2F   R3, R3
-        FFMA  R20, R3, R9, R20
-        SHR   R3, R18, 8
+        FFMA  R28, R3, R9, R28
+        SHR   R3, R22, 8
         AND   R3, R3, 255
         I2F   R3, R3
-        FFMA  R20, R3, R10, R20     ; green
-        SHR   R3, R11, 16
+        FFMA  R28, R3, R11, R28     ; green
+        SHR   R3, R20, 16
         AND   R3, R3, 255
         I2F   R3, R3
-        FMUL  R21, R3, R8
-        SHR   R3, R12, 16
+        FMUL  R29, R3, R7
+        SHR   R3, R21, 16
         AND   R3, R3, 255
         I2F   R3, R3
-        FFMA  R21, R3, R9, R21
-        SHR   R3, R18, 16
+        FFMA  R29, R3, R9, R29
+        SHR   R3, R22, 16
         AND   R3, R3, 255
         I2F   R3, R3
-        FFMA  R21, R3, R10, R21     ; blue
-        SHR   R3, R11, 24
+        FFMA  R29, R3, R11, R29     ; blue
+        SHR   R3, R20, 24
         I2F   R3, R3
-        FMUL  R22, R3, R8
-        SHR   R3, R12, 24
+        FMUL  R30, R3, R7
+        SHR   R3, R21, 24
         I2F   R3, R3
-        FFMA  R22, R3, R9, R22
-        SHR   R3, R18, 24
+        FFMA  R30, R3, R9, R30
+        SHR   R3, R22, 24
         I2F   R3, R3
-        FFMA  R22, R3, R10, R22     ; alpha
+        FFMA  R30, R3, R11, R30     ; alpha
+        LDC   R3, c[25]
+        ISETP.NE P1, R3, R31
+    @P1 BRA   store8                ; early depth, no blending, 3-3-2: straight to the buffer
 ; ---- 6. late tests, in OpenGL's order
-tests:  AND   R3, R16, 1
+        AND   R3, R24, 1
         ISETP.NE P1, R3, R31
     @P1 BRA   blend                 ; the depth test was early
-        AND   R3, R16, 2
+        AND   R3, R24, 2
         ISETP.EQ P1, R3, R31
     @P1 BRA   stencil
         LDC   R3, c[15]             ; alpha test
         LDC   R4, c[14]
-        FSETP.LT P2, R22, R3
-        FSETP.EQ P3, R22, R3
+        FSETP.LT P2, R30, R3
+        FSETP.EQ P3, R30, R3
         MOVI  R6, 4
     @P2 MOVI  R6, 1
     @P3 MOVI  R6, 2
         AND   R6, R6, R4
         ISETP.EQ P0, R6, R31
     @P0 EXIT
-stencil: ISETP.LT P2, R13, R15      ; the depth test's verdict (P5: fails)
-        ISETP.EQ P3, R13, R15
-        MOVI  R3, 4
-    @P2 MOVI  R3, 1
-    @P3 MOVI  R3, 2
-        AND   R3, R3, R17
-        ISETP.EQ P5, R3, R31
-        AND   R3, R16, 4
+stencil: ISETP.EQ P5, R26, R31      ; P5: the depth test fails
+        AND   R3, R24, 4
         ISETP.EQ P1, R3, R31
     @P1 BRA   zwrite
         LDC   R3, c[24]             ; stencil test
         LDC   R4, c[23]
-        IMAD  R23, R2, R3, R4
+        IMAD  R6, R2, R3, R4
         SHL   R3, R1, 2
-        IADD  R23, R23, R3          ; my stencil word
-        LDG   R24, [R23+0]          ; s
-        LDC   R25, c[17]            ; ref
-        LDC   R26, c[18]            ; mask
-        AND   R3, R25, R26
-        AND   R4, R24, R26
+        IADD  R6, R6, R3            ; my stencil word
+        LDG   R8, [R6+0]            ; s
+        LDC   R10, c[17]            ; ref
+        LDC   R12, c[18]            ; mask
+        AND   R3, R10, R12
+        AND   R4, R8, R12
         ISETP.LT P2, R3, R4
         ISETP.EQ P3, R3, R4
-        MOVI  R6, 4
-    @P2 MOVI  R6, 1
-    @P3 MOVI  R6, 2
+        MOVI  R13, 4
+    @P2 MOVI  R13, 1
+    @P3 MOVI  R13, 2
         LDC   R4, c[16]
-        AND   R6, R6, R4
-        ISETP.EQ P6, R6, R31        ; P6: the stencil test fails
-        LDC   R27, c[22]            ; depth-pass op
-    @P5 LDC   R27, c[21]            ; depth-fail op
-    @P6 LDC   R27, c[20]            ; stencil-fail op
-        MOV   R28, R24              ; 0 keep
+        AND   R13, R13, R4
+        ISETP.EQ P6, R13, R31       ; P6: the stencil test fails
+        LDC   R13, c[22]            ; depth-pass op
+    @P5 LDC   R13, c[21]            ; depth-fail op
+    @P6 LDC   R13, c[20]            ; stencil-fail op
+        MOV   R16, R8               ; 0 keep
         MOVI  R3, 1
-        ISETP.EQ P2, R27, R3
-    @P2 MOVI  R28, 0                ; 1 zero
+        ISETP.EQ P2, R13, R3
+    @P2 MOVI  R16, 0                ; 1 zero
         MOVI  R3, 2
-        ISETP.EQ P2, R27, R3
-    @P2 MOV   R28, R25              ; 2 replace
+        ISETP.EQ P2, R13, R3
+    @P2 MOV   R16, R10              ; 2 replace
         MOVI  R3, 3
-        ISETP.EQ P2, R27, R3
-    @P2 IADD  R28, R24, 1           ; 3 incr
-    @P2 IMIN  R28, R28, 255
+        ISETP.EQ P2, R13, R3
+    @P2 IADD  R16, R8, 1            ; 3 incr
+    @P2 IMIN  R16, R16, 255
         MOVI  R3, 4
-        ISETP.EQ P2, R27, R3
-    @P2 IADD  R28, R24, -1          ; 4 decr
-    @P2 IMAX  R28, R28, 0
+        ISETP.EQ P2, R13, R3
+    @P2 IADD  R16, R8, -1           ; 4 decr
+    @P2 IMAX  R16, R16, 0
         MOVI  R3, 5
-        ISETP.EQ P2, R27, R3
-    @P2 XOR   R28, R24, 255         ; 5 invert
+        ISETP.EQ P2, R13, R3
+    @P2 XOR   R16, R8, 255          ; 5 invert
         LDC   R3, c[19]             ; write mask
-        AND   R28, R28, R3
+        AND   R16, R16, R3
         XOR   R3, R3, -1
-        AND   R4, R24, R3
-        OR    R28, R28, R4
-        STG   [R23+0], R28
+        AND   R4, R8, R3
+        OR    R16, R16, R4
+        STG   [R6+0], R16
     @P6 EXIT
 zwrite: @P5 EXIT                    ; the depth test failed
-        AND   R3, R16, 16
+        AND   R3, R24, 16
         ISETP.NE P0, R3, R31
-    @P0 STG   [R14+0], R13
+    @P0 STG   [R14+0], R15
 ; ---- 7. blend
-blend:  LDC   R29, c[5]             ; format
-        LDC   R3, c[4]
-        LDC   R4, c[3]
-        IMAD  R30, R2, R3, R4       ; my colour row
-        ISETP.NE P4, R29, R31       ; P4: 32-bit RGBA
-        SHL   R3, R1, 2
-    @!P4 MOV  R3, R1
-        IADD  R30, R30, R3          ; my pixel's byte address
-        AND   R3, R16, 8
+blend:  AND   R3, R24, 8
         ISETP.EQ P1, R3, R31
     @P1 BRA   store
-        AND   R3, R30, -4           ; the destination's word
-        LDG   R6, [R3+0]
-        AND   R3, R30, 3
+        LDC   R3, c[5]
+        ISETP.NE P4, R3, R31        ; P4: 32-bit RGBA
+        LDC   R3, c[4]
+        LDC   R4, c[3]
+        IMAD  R6, R2, R3, R4
+        SHL   R3, R1, 2
+    @!P4 MOV  R3, R1
+        IADD  R6, R6, R3            ; my pixel's byte address
+        AND   R3, R6, -4            ; the destination's word
+        LDG   R8, [R3+0]
+        AND   R3, R6, 3
         SHL   R3, R3, 3
-    @!P4 SHR  R6, R6, R3            ; an index: its byte
-    @!P4 AND  R7, R6, 224
-    @!P4 SHR  R7, R7, 5
-    @!P4 AND  R8, R6, 28
-    @!P4 SHR  R8, R8, 2
-    @!P4 AND  R9, R6, 3
-    @!P4 LI   R10, 0.14285715       ; 1 / 7
-    @!P4 LI   R11, 0.33333334       ; 1 / 3
-    @P4  AND  R7, R6, 255
-    @P4  SHR  R8, R6, 8
-    @P4  AND  R8, R8, 255
-    @P4  SHR  R9, R6, 16
-    @P4  AND  R9, R9, 255
-    @P4  LI   R10, 0.003921569      ; 1 / 255
-    @P4  MOV  R11, R10
-        I2F   R7, R7
-        I2F   R8, R8
-        I2F   R9, R9
-        FMUL  R7, R7, R10
-        FMUL  R8, R8, R10
-        FMUL  R9, R9, R11           ; the destination's colour
-        FSUB  R19, R19, R7
-        FFMA  R19, R22, R19, R7     ; a src + (1 - a) dst
-        FSUB  R20, R20, R8
-        FFMA  R20, R22, R20, R8
-        FSUB  R21, R21, R9
-        FFMA  R21, R22, R21, R9
+    @!P4 SHR  R8, R8, R3            ; an index: its byte
+    @!P4 AND  R10, R8, 224
+    @!P4 SHR  R10, R10, 5
+    @!P4 AND  R12, R8, 28
+    @!P4 SHR  R12, R12, 2
+    @!P4 AND  R13, R8, 3
+    @!P4 LI   R16, 0.14285715       ; 1 / 7
+    @!P4 LI   R17, 0.33333334       ; 1 / 3
+    @P4  AND  R10, R8, 255
+    @P4  SHR  R12, R8, 8
+    @P4  AND  R12, R12, 255
+    @P4  SHR  R13, R8, 16
+    @P4  AND  R13, R13, 255
+    @P4  LI   R16, 0.003921569      ; 1 / 255
+    @P4  MOV  R17, R16
+        I2F   R10, R10
+        I2F   R12, R12
+        I2F   R13, R13
+        FMUL  R10, R10, R16
+        FMUL  R12, R12, R16
+        FMUL  R13, R13, R17         ; the destination's colour
+        FSUB  R27, R27, R10
+        FFMA  R27, R30, R27, R10    ; a src + (1 - a) dst
+        FSUB  R28, R28, R12
+        FFMA  R28, R30, R28, R12
+        FSUB  R29, R29, R13
+        FFMA  R29, R30, R29, R13
 ; ---- 8. the frame buffer
-store:  LI    R12, 0.5
+store:  LDC   R3, c[5]
+        ISETP.NE P4, R3, R31
     @P4 BRA   rgba
-        FMUL  R19, R19, 7
-        FADD  R19, R19, R12
-        F2I   R19, R19
-        IMIN  R19, R19, 7
-        FMUL  R20, R20, 7
-        FADD  R20, R20, R12
-        F2I   R20, R20
-        IMIN  R20, R20, 7
-        FMUL  R21, R21, 3
-        FADD  R21, R21, R12
-        F2I   R21, R21
-        IMIN  R21, R21, 3
-        SHL   R19, R19, 5
-        SHL   R20, R20, 2
-        OR    R19, R19, R20
-        OR    R19, R19, R21
-        STB   [R30+0], R19          ; the 3-3-2 index
+store8: LDC   R3, c[4]
+        LDC   R4, c[3]
+        IMAD  R6, R2, R3, R4
+        IADD  R6, R6, R1            ; my pixel's byte address
+        LI    R12, 0.5
+        FMUL  R27, R27, 7
+        FADD  R27, R27, R12
+        F2I   R27, R27
+        IMIN  R27, R27, 7
+        FMUL  R28, R28, 7
+        FADD  R28, R28, R12
+        F2I   R28, R28
+        IMIN  R28, R28, 7
+        FMUL  R29, R29, 3
+        FADD  R29, R29, R12
+        F2I   R29, R29
+        IMIN  R29, R29, 3
+        SHL   R27, R27, 5
+        SHL   R28, R28, 2
+        OR    R27, R27, R28
+        OR    R27, R27, R29
+        STB   [R6+0], R27           ; the 3-3-2 index
         EXIT
-rgba:   FMUL  R19, R19, 255
-        FADD  R19, R19, R12
-        F2I   R19, R19
-        IMIN  R19, R19, 255
-        FMUL  R20, R20, 255
-        FADD  R20, R20, R12
-        F2I   R20, R20
-        IMIN  R20, R20, 255
-        FMUL  R21, R21, 255
-        FADD  R21, R21, R12
-        F2I   R21, R21
-        IMIN  R21, R21, 255
-        FMUL  R22, R22, 255
-        FADD  R22, R22, R12
-        F2I   R22, R22
-        IMIN  R22, R22, 255
-        SHL   R20, R20, 8
-        SHL   R21, R21, 16
-        SHL   R22, R22, 24
-        OR    R19, R19, R20
-        OR    R19, R19, R21
-        OR    R19, R19, R22
-        STG   [R30+0], R19
+rgba:   LDC   R3, c[4]
+        LDC   R4, c[3]
+        IMAD  R6, R2, R3, R4
+        SHL   R3, R1, 2
+        IADD  R6, R6, R3
+        LI    R12, 0.5
+        FMUL  R27, R27, 255
+        FADD  R27, R27, R12
+        F2I   R27, R27
+        IMIN  R27, R27, 255
+        FMUL  R28, R28, 255
+        FADD  R28, R28, R12
+        F2I   R28, R28
+        IMIN  R28, R28, 255
+        FMUL  R29, R29, 255
+        FADD  R29, R29, R12
+        F2I   R29, R29
+        IMIN  R29, R29, 255
+        FMUL  R30, R30, 255
+        FADD  R30, R30, R12
+        F2I   R30, R30
+        IMIN  R30, R30, 255
+        SHL   R28, R28, 8
+        SHL   R29, R29, 16
+        SHL   R30, R30, 24
+        OR    R27, R27, R28
+        OR    R27, R27, R29
+        OR    R27, R27, R30
+        STG   [R6+0], R27
         EXIT

@@ -49,7 +49,10 @@ from firmware.sm.renderer import load_kernel
 
 BLOCK_THREADS = 128
 RECORD_WORDS = 16                  # one triangle's set-up record (15 words used; 64 bytes)
-MAX_CHUNK_TRIANGLES = 1 << 12      # a quad word holds its triangle in 12 bits (x, y in 10 each)
+MAX_CHUNK_TRIANGLES = (1 << 12) - 1    # a quad word holds its triangle in 12 bits (x, y in 10 each),
+                                       # and the chunk's null triangle (the padding quads') follows it
+NULL_RECORD = np.zeros(RECORD_WORDS, dtype=np.uint32)
+NULL_RECORD[1:6:2] = 0xFFFFFFFF        # every C = -1, a = b = 0: w = -1 at every pixel, no fragment
 DEPTH_FRACTION_BITS = 6            # the depth plane's integers are 1/64 of a depth unit
 MAX_LIGHTS = 16
 LIGHT_WORDS = 16
@@ -394,14 +397,14 @@ class SMPipeline3D:
 
     def fragment_constants(self, target: ColourTarget, W: int, H: int, ops: FragmentOps, depth_base: int,
                            stencil_base) -> np.ndarray:
-        c = np.zeros(25, dtype=np.int64)
+        c = np.zeros(26, dtype=np.int64)
         c[3], c[4], c[5] = target.base, target.stride, FORMATS.index(target.format)
         c[6], c[7] = depth_base, 4 * W
         x0, y0, x1, y1 = 0, 0, W, H
         if ops.scissor is not None:
             sx, sy, sw, sh = (int(v) for v in ops.scissor)
             x0, y0, x1, y1 = max(0, sx), max(0, sy), min(W, sx + max(sw, 0)), min(H, sy + max(sh, 0))
-        c[8], c[9], c[10], c[11] = x0, max(0, x1 - x0), y0, max(0, y1 - y0)
+        c[8], c[9], c[10], c[11] = x0, x1 - 1, y0, y1 - 1          # first and last column and row
         flags = DEPTH_WRITE if ops.depth_write else 0
         if ops.alpha_test is not None:
             flags |= ALPHA_TEST
@@ -418,6 +421,7 @@ class SMPipeline3D:
         if ops.blend:
             flags |= BLEND
         c[12], c[13] = flags, FUNCS[ops.depth_func]
+        c[25] = int(flags & (EARLY | BLEND) == EARLY and target.format == "332")
         return c
 
     def fragment_stage(self, s: Setup, records: np.ndarray, consts: np.ndarray, scratch: int, scratch_size: int,
@@ -430,10 +434,10 @@ class SMPipeline3D:
         qx0, qx1 = s.x0 // 2, s.x1 // 2
         qy0, qy1 = s.y0 // 2, s.y1 // 2
         cand = np.maximum(qx1 - qx0 + 1, 0) * np.maximum(qy1 - qy0 + 1, 0)
-        max_tris = max(1, min(MAX_CHUNK_TRIANGLES, (scratch_size // 2) // (4 * RECORD_WORDS)))
+        max_tris = max(1, min(MAX_CHUNK_TRIANGLES, (scratch_size // 2) // (4 * RECORD_WORDS) - 1))
         rec_base = scratch
         quad_base = -(-(scratch + scratch_size // 2) // 128) * 128
-        quad_room = (scratch + scratch_size - quad_base) // 4 // 32 * 32
+        quad_room = (scratch + scratch_size - quad_base) // 4 // 32 * 32 - 32
         ends = np.cumsum(cand)
         start = 0
         while start < T:
@@ -482,7 +486,8 @@ class SMPipeline3D:
         rank[o] = np.arange(len(ks)) - first
         by = np.lexsort((np.arange(len(rank)), rank))
         rank, local, qx, qy = rank[by], local[by], qx[by], qy[by]
-        self._write(rec_base, records[start:stop])
+        self._write(rec_base, np.concatenate([records[start:stop], NULL_RECORD[None]]))
+        null = stop - start
         consts = consts.copy()
         consts[1], consts[2] = quad_base, rec_base
         bounds = np.flatnonzero(np.diff(rank)) + 1
@@ -490,9 +495,12 @@ class SMPipeline3D:
             for c0 in range(int(a), int(b), quad_room):
                 c1 = min(int(b), c0 + quad_room)
                 q = (local[c0:c1] << 20) | (qy[c0:c1] << 10) | qx[c0:c1]
+                # whole blocks: the rest of the last one are quads of the null triangle
+                pad = -len(q) % (BLOCK_THREADS // 4)
+                q = np.concatenate([q, np.full(pad, null << 20, dtype=np.int64)])
                 self._write(quad_base, q)
-                consts[0] = 4 * (c1 - c0)
-                self._launch(self.fragment_kernel, 4 * (c1 - c0), consts, counters, "fragment")
+                consts[0] = 4 * len(q)
+                self._launch(self.fragment_kernel, 4 * len(q), consts, counters, "fragment")
         counters["lanes"] = counters.get("lanes", 0) + 4 * len(rank)
 
     # ------------------------------------------------------------------ read-back (tests, tools)
