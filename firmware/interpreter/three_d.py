@@ -260,6 +260,13 @@ class ThreeD:
                                             shading=self.shading3d, target=ColourTarget(base, fb.stride_bytes),
                                             ops=ops, order=order)
         fb.memory.touch()
+        # the board's SM counters (launches, cycles, the last launch's stalls) include the 3-D
+        # picture's kernels, so the window shows them live
+        c = self.sm_frame3d.counters
+        renderer.launches += c.get("vertex_launches", 0) + c.get("fragment_launches", 0)
+        renderer.kernel_cycles += self.sm_frame3d.cycles
+        if self._sm3d.last_result is not None:
+            renderer.last_launch = self._sm3d.last_result
         return True
 
     def _draw_meshes(self, renderer) -> None:

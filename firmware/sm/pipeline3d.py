@@ -192,11 +192,13 @@ class SMPipeline3D:
         self.vertex_kernel = load_kernel("vertex")
         self.fragment_kernel = load_kernel("fragment")
         self.last: SMFrame | None = None
+        self.last_result = None          # the last launch's devices.sm.gpu.LaunchResult
 
     # ------------------------------------------------------------------ helpers
     def _launch(self, kernel, threads: int, params, counters: dict, stage: str) -> None:
         grid = -(-threads // BLOCK_THREADS)
         r = self.gpu.launch_kernel(kernel, grid, BLOCK_THREADS, params)
+        self.last_result = r
         counters[f"{stage}_launches"] = counters.get(f"{stage}_launches", 0) + 1
         counters[f"{stage}_cycles"] = counters.get(f"{stage}_cycles", 0) + int(r.cycles)
         for k in ("issued", "thread_instructions", "dram_bytes"):

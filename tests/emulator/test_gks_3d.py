@@ -304,6 +304,9 @@ def test_on_the_gpu_board_the_cube_is_drawn_by_the_sms_kernels(shading):
         assert sm is not None and interp.last_frame3d is None      # the SMs' frame, not the controller's
         assert sm.counters["vertex_launches"] >= 1 and sm.counters["fragment_launches"] >= 1
         assert machine.board.gpu.launches > launches
+        counters = machine.board.counters()                 # the board's SM counters include them
+        assert counters["kernel_launches"] >= sm.counters["vertex_launches"] + sm.counters["fragment_launches"]
+        assert counters["sm_cycles"] >= sm.cycles > 0
         shown = _shown(machine)
         expected = _expected_buffer(machine, _direct_frame(machine.firmware.renderer.viewport[2], shading))
         # float32 vertex stage, float32 shading: coverage as the controller's but for a few edge
