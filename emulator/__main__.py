@@ -386,7 +386,8 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--device", default="random-scan", choices=devices)
     demo.add_argument("--scene", default="segments", choices=DEMO_SCENES,
                       help="segments: the display file of segments; morph: keyframes morphed by double-buffered "
-                           "segments; cube: a lit cube turning (rendered on rasters, hidden lines on vector tubes)")
+                           "segments; cube: a lit cube turning (rendered on rasters, hidden lines on vector tubes); "
+                           "teapot, terrain: Newell's teapot, a fractal surface (on gpu: the SMs' kernels)")
     demo.add_argument("--phosphor", default="P31", type=_phosphor, help=f"any case: {phosphors}")
     demo.add_argument("--frames", type=_int_in(1, 1_000_000, "--frames"), default=None,
                       help="refresh periods to run (default 120 = 2 s; in the window: until it is closed)")
