@@ -200,6 +200,9 @@
         AND   R3, R3, 255
         I2F   R3, R3
         FFMA  R29, R3, R11, R29     ; blue
+        LDC   R3, c[25]
+        ISETP.NE P1, R3, R31
+    @P1 BRA   store8                ; early depth, no blending, 3-3-2: straight to the buffer (no alpha)
         SHR   R3, R20, 24
         I2F   R3, R3
         FMUL  R30, R3, R7
@@ -209,9 +212,6 @@
         SHR   R3, R22, 24
         I2F   R3, R3
         FFMA  R30, R3, R11, R30     ; alpha
-        LDC   R3, c[25]
-        ISETP.NE P1, R3, R31
-    @P1 BRA   store8                ; early depth, no blending, 3-3-2: straight to the buffer
 ; ---- 6. late tests, in OpenGL's order
         AND   R3, R24, 1
         ISETP.NE P1, R3, R31
