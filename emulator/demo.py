@@ -235,13 +235,14 @@ def teapot_mesh():
     return v, f, np.array([0.86, 0.78, 0.58])
 
 
-def terrain_mesh(depth: int = 5, roughness: float = 0.06, seed: int = 7):
+def terrain_mesh(depth: int = 5, roughness: float = 0.035, seed: int = 7):
     from emulator.curves import fractal_surface
     from firmware.pipeline3d.pipeline import notes_normals
 
-    v, f = fractal_surface([(-1.5, 0.0, -1.1), (1.5, 0.0, -1.1), (0.0, 0.0, 1.5)], depth, roughness, seed)
+    # one big triangle round the origin, its corners out of sight: a landscape to the horizon
+    v, f = fractal_surface([(-5.0, 0.0, -3.5), (5.0, 0.0, -3.5), (0.0, 0.0, 5.0)], depth, roughness, seed)
     v = np.asarray(v, dtype=np.float64).copy()
-    v[:, 1] = 2.5 * v[:, 1] - 0.1                 # the heights stand out; the corners stay near 0
+    v[:, 1] = 2.0 * v[:, 1] - 0.6                 # the heights stand out
     tri = v[f]
     up = notes_normals(tri[:, 0], tri[:, 1], tri[:, 2])[:, 1] > 0
     f = f.copy()
@@ -313,7 +314,7 @@ def cycle_3d(machine: Machine) -> str | None:
 
 SCENES = {"segments": (setup, step), "morph": (morph_setup, morph_step), "cube": (cube_setup, cube_step),
           "teapot": _mesh_scene(teapot_mesh, (0.0, 1.4, 4.2), 30.0, 0.0),
-          "terrain": _mesh_scene(terrain_mesh, (0.0, 2.2, 3.4), 12.0, 0.0)}
+          "terrain": _mesh_scene(terrain_mesh, (0.0, 3.0, 5.5), 6.0, 0.0)}
 
 
 def run_demo(machine: Machine, frames: int = 120, spin_every: int | None = None, on_frame=None, run=None,
