@@ -83,6 +83,7 @@ class ThreeD:
         self._palette_loaded: list | bool = False      # the colour table saved while 3-3-2 is loaded
         self.last_frame3d = None
         self.sm_frame3d = None
+        self.sm_refused3d = None                         # why the SMs did not draw the last frame
         self._sm3d = None                                # firmware.sm.pipeline3d.SMPipeline3D (gpu board)
         if self._raster3d is not None:
             self._raster3d.scene3d = self._draw_meshes
@@ -275,12 +276,19 @@ class ThreeD:
         col0, row0, side_w, side_h = ((0, 0, fb.width, fb.height) if renderer.viewport is None
                                       else (renderer.viewport[0], renderer.viewport[1],
                                             renderer.viewport[2], renderer.viewport[2]))
+        self.sm_refused3d = None
+        shown = None
         if self.on_the_sm(renderer) and fb.bits_per_pixel == 8 and side_w == side_h:
             self.last_frame3d = None
-            shown = self._draw_meshes_sm(renderer, col0, row0, side_w)
-            if shown:
-                self._load_palette_332(fb)
-                return
+            try:
+                shown = self._draw_meshes_sm(renderer, col0, row0, side_w)
+            except ValueError as err:          # the work area or the 32-bit limits: the controller draws it
+                self.sm_refused3d = str(err)
+                shown = None
+        if shown:
+            self._load_palette_332(fb)
+            return
+        if shown is False:
             self.sm_frame3d = None
             frame = None
         else:

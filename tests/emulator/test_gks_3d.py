@@ -372,3 +372,19 @@ def test_the_m_key_cycles_shading_and_hidden_surface_method():
     assert seen[-1] == CYCLE_3D[0] and set(seen) == set(CYCLE_3D)
     assert m.firmware.regenerations == before + len(CYCLE_3D)          # each one re-renders the picture
     assert cycle_3d(Machine("raster", timing=PREVIEW_160x120_60)) is None   # not a 3-D scene: nothing
+
+
+def test_a_frame_the_sms_refuse_is_drawn_by_the_controller_instead(monkeypatch):
+    from emulator.demo import _cube_interpreters, run_demo
+    from firmware.sm.pipeline3d import SMPipeline3D
+
+    def refuse(self, *a, **kw):
+        raise ValueError("the 3-D work area is too small")
+
+    monkeypatch.setattr(SMPipeline3D, "render", refuse)
+    m = run_demo(Machine("gpu", timing=PREVIEW_160x120_60), frames=1, scene="cube")
+    interp = _cube_interpreters[m]
+    assert interp.sm_refused3d == "the 3-D work area is too small"
+    assert interp.sm_frame3d is None and interp.last_frame3d is not None
+    fb = m.framebuffer
+    assert (fb.pixels(fb.draw_buffer if fb.swap_pending else fb.displayed) > 0).sum() > 500
