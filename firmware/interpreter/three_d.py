@@ -22,9 +22,9 @@ on the display hardware:
 On the **gpu** board (its renderer an ``SMRenderer``) the meshes go through ``firmware.sm.pipeline3d``:
 the vertex and fragment stages run as SIMT kernels on the board's SMs, straight into the draw
 buffer in their DRAM (the Z-buffer after the 2-D work items), set-up and binning on the
-controller, for flat and Gouraud shading with the Z-buffer, back-face removal alone (depth test
-off, submission order) or painter's (the controller's depth sort, depth test off).  Phong
-shading and Warnock's method have no kernel: those frames are the controller's, as on ``raster``.
+controller, for flat, Gouraud and Phong shading with the Z-buffer, back-face removal alone (depth
+test off, submission order) or painter's (the controller's depth sort, depth test off).
+Warnock's method has no kernel: its frames are the controller's, as on ``raster``.
 ``sm_frame3d`` is the last SM frame (its cycles and counters), ``last_frame3d`` stays None then.
 
 Either way delete, rename and visibility of the segment apply as for any segment: the raster's
@@ -231,7 +231,7 @@ class ThreeD:
     def on_the_sm(self, renderer) -> bool:
         """Whether this frame's meshes run as kernels on the SMs (the gpu board, a kernel for the
         shading and the method)."""
-        return (getattr(renderer, "gpu", None) is not None and self.shading3d in ("flat", "gouraud")
+        return (getattr(renderer, "gpu", None) is not None and self.shading3d in ("flat", "gouraud", "phong")
                 and self.method3d in ("zbuffer", "backface", "painter"))
 
     def _draw_meshes_sm(self, renderer, col0: int, row0: int, side: int) -> bool:

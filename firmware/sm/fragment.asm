@@ -17,6 +17,8 @@
 ;    cannot differ): the fragment is discarded before it is shaded;
 ; 5. colour (and alpha) interpolated perspective-correctly from the edge weights:
 ;    c = sum (w_i / W_i) c_i / sum w_i / W_i  (the controller stores 1 / W_i and c_i in 8 bits);
+;    Phong: P and N interpolated the same way, N normalised, and the lighting of vertex.asm at the
+;    fragment (c_i is then the object colour Od), clamped to 1;
 ; 6. otherwise (late tests), in OpenGL's order: alpha test, stencil test (with its fail,
 ;    depth-fail and depth-pass operations, the write mask), depth test, depth write;
 ; 7. blend: c = a c_src + (1 - a) c_dst for red, green, blue (glBlendFunc(GL_SRC_ALPHA,
@@ -28,10 +30,11 @@
 ; compared with the stored one (alpha: with the reference; stencil: ref & mask with s & mask).
 ; Stencil operations: 0 keep, 1 zero, 2 replace, 3 incr (saturating), 4 decr (saturating), 5 invert.
 ;
-; Triangle record (16 words, 15 used): +0 (a_i | b_i << 16, C_i) for edges 0, 1, 2 (a_i, b_i 16-bit signed:
+; Triangle record (64 words, 15 used, 34 for Phong): +0 (a_i | b_i << 16, C_i) for edges 0, 1, 2 (a_i, b_i 16-bit signed:
 ;   w_i = 16 (a_i px + b_i py) + C_i), +24 zA zB zC, +36 1/W0 1/W1 1/W2, +48 the corners' colours,
 ;   8 bits each: r | g << 8 | b << 16 | a << 24 (one load per corner: a load costs the simulated
-;   SM far more than the shifts that unpack it).
+;   SM far more than the shifts that unpack it); for Phong +64 the corners' eye positions P0 P1 P2
+;   and +100 their unit eye normals N0 N1 N2 (floats, 3 each).
 ; Quad (1 word): triangle << 20 | y << 10 | x, the quad's coordinates (its top-left pixel / 2).
 ; Parameters: c[0] lanes (4 x quads), c[1] quads' byte address, c[2] triangles' byte address,
 ;   c[3] colour buffer's byte address (pixel 0, 0), c[4] its bytes per row, c[5] format (0: 3-3-2,
@@ -40,7 +43,9 @@
 ;   16 depth write), c[13] depth function, c[14] alpha function, c[15] alpha reference (float),
 ;   c[16] stencil function, c[17] reference, c[18] compare mask, c[19] write mask, c[20] fail op,
 ;   c[21] depth-fail op, c[22] depth-pass op, c[23] stencil buffer's byte address (words),
-;   c[24] its bytes per row, c[25] 1: the fast path (early depth test, no blending, 3-3-2).
+;   c[24] its bytes per row, c[25] 1: the fast path (early depth test, no blending, 3-3-2),
+;   c[26] 1: Phong shading, c[27] the light table's byte address (vertex.asm's layout), c[28] lights,
+;   c[29] n's integer part, c[30] its 8 fractional bits, c[31..33] ka Ia (rgb), c[34] 1: parallel.
 ; The scissor is given by its first and last column and row (c[9], c[11]: the last, inclusive).
 ;
 ; Cost: the simulator spends most on memory instructions and on guarded branches and exits (each
@@ -66,7 +71,7 @@
         SHL   R7, R7, 1
         IADD  R2, R2, R7            ; py
         SHR   R5, R6, 20
-        SHL   R5, R5, 6
+        SHL   R5, R5, 8
         LDC   R3, c[2]
         IADD  R5, R5, R3            ; my triangle's record
         LDC   R3, c[7]
@@ -200,9 +205,6 @@
         AND   R3, R3, 255
         I2F   R3, R3
         FFMA  R29, R3, R11, R29     ; blue
-        LDC   R3, c[25]
-        ISETP.NE P1, R3, R31
-    @P1 BRA   store8                ; early depth, no blending, 3-3-2: straight to the buffer (no alpha)
         SHR   R3, R20, 24
         I2F   R3, R3
         FMUL  R30, R3, R7
@@ -212,6 +214,179 @@
         SHR   R3, R22, 24
         I2F   R3, R3
         FFMA  R30, R3, R11, R30     ; alpha
+; ---- 5'. Phong shading: the normal and the eye position interpolated, lit at the fragment
+        LDC   R3, c[26]
+        ISETP.EQ P1, R3, R31
+    @P1 BRA   unlit
+        LDG   R3, [R5+64]           ; P0.x
+        LDG   R4, [R5+76]           ; P1.x
+        LDG   R6, [R5+88]           ; P2.x
+        FMUL  R16, R3, R7
+        FFMA  R16, R4, R9, R16
+        FFMA  R16, R6, R11, R16
+        LDG   R3, [R5+68]
+        LDG   R4, [R5+80]
+        LDG   R6, [R5+92]
+        FMUL  R17, R3, R7
+        FFMA  R17, R4, R9, R17
+        FFMA  R17, R6, R11, R17
+        LDG   R3, [R5+72]
+        LDG   R4, [R5+84]
+        LDG   R6, [R5+96]
+        FMUL  R18, R3, R7
+        FFMA  R18, R4, R9, R18
+        FFMA  R18, R6, R11, R18
+        FMUL  R16, R16, 255         ; the weights were over 255
+        FMUL  R17, R17, 255
+        FMUL  R18, R18, 255         ; P, eye space
+        LDG   R3, [R5+100]          ; N0.x
+        LDG   R4, [R5+112]
+        LDG   R6, [R5+124]
+        FMUL  R19, R3, R7
+        FFMA  R19, R4, R9, R19
+        FFMA  R19, R6, R11, R19
+        LDG   R3, [R5+104]
+        LDG   R4, [R5+116]
+        LDG   R6, [R5+128]
+        FMUL  R20, R3, R7
+        FFMA  R20, R4, R9, R20
+        FFMA  R20, R6, R11, R20
+        LDG   R3, [R5+108]
+        LDG   R4, [R5+120]
+        LDG   R6, [R5+132]
+        FMUL  R21, R3, R7
+        FFMA  R21, R4, R9, R21
+        FFMA  R21, R6, R11, R21
+        LI    R8, 1.0e-30
+        FMUL  R3, R19, R19
+        FFMA  R3, R20, R20, R3
+        FFMA  R3, R21, R21, R3
+        FMAX  R3, R3, R8
+        RSQ   R3, R3
+        FMUL  R19, R19, R3
+        FMUL  R20, R20, R3
+        FMUL  R21, R21, R3          ; N, a unit vector
+        FMUL  R3, R16, R16
+        FFMA  R3, R17, R17, R3
+        FFMA  R3, R18, R18, R3
+        FMAX  R3, R3, R8
+        RSQ   R3, R3
+        FMUL  R22, R16, R3
+        FMUL  R23, R17, R3
+        FMUL  R25, R18, R3
+        FSUB  R22, R31, R22
+        FSUB  R23, R31, R23
+        FSUB  R25, R31, R25         ; V towards the eye ...
+        LDC   R3, c[34]
+        ISETP.NE P1, R3, R31
+    @P1 MOVI  R22, 0                ; ... or (0, 0, 1) for a parallel projection
+    @P1 MOVI  R23, 0
+    @P1 LI    R25, 1.0
+        LDC   R3, c[31]
+        FMUL  R12, R27, R3          ; C = Od ka Ia ...
+        LDC   R3, c[32]
+        FMUL  R13, R28, R3
+        LDC   R3, c[33]
+        FMUL  R10, R29, R3
+        LDC   R5, c[27]             ; the light table
+        LDC   R7, c[28]             ; lights left
+        ISETP.LE P4, R7, R31
+    @P4 BRA   plit
+plight: LDG   R3, [R5+0]            ; kind
+        LDG   R4, [R5+4]
+        LDG   R6, [R5+8]
+        LDG   R8, [R5+12]
+        ISETP.NE P2, R3, R31        ; distant: L its direction, f_att = 1
+    @!P2 FSUB R4, R4, R16           ; point: L = position - P
+    @!P2 FSUB R6, R6, R17
+    @!P2 FSUB R8, R8, R18
+        FMUL  R9, R4, R4
+        FFMA  R9, R6, R6, R9
+        FFMA  R9, R8, R8, R9        ; d^2
+        LI    R3, 1.0e-30
+        FMAX  R9, R9, R3
+        RSQ   R11, R9               ; 1 / d
+        FMUL  R4, R4, R11
+        FMUL  R6, R6, R11
+        FMUL  R8, R8, R11           ; L
+        FMUL  R11, R9, R11          ; d
+        LDG   R3, [R5+48]
+        FMUL  R9, R3, R9            ; c3 d^2
+        LDG   R3, [R5+44]
+        FFMA  R9, R3, R11, R9       ; + c2 d
+        LDG   R3, [R5+40]
+        FADD  R9, R9, R3            ; + c1
+        RCP   R9, R9
+        FMIN  R9, R9, 1             ; f_att
+    @P2 LI    R9, 1.0
+        FMUL  R11, R19, R4
+        FFMA  R11, R20, R6, R11
+        FFMA  R11, R21, R8, R11     ; N.L
+        FSETP.GT P3, R11, R31       ; the light is in front
+        FADD  R3, R11, R11
+        FSUB  R3, R31, R3           ; -2 N.L
+        FFMA  R4, R3, R19, R4
+        FFMA  R6, R3, R20, R6
+        FFMA  R8, R3, R21, R8       ; L - 2 (N.L) N = -R
+        FMUL  R4, R4, R22
+        FFMA  R4, R6, R23, R4
+        FFMA  R4, R8, R25, R4
+        FSUB  R4, R31, R4
+        FMAX  R4, R4, R31           ; max(R.V, 0)
+        FMAX  R11, R11, R31
+        FMUL  R11, R11, R9          ; f_att max(N.L, 0)
+        LDG   R3, [R5+16]
+        FMUL  R3, R3, R11
+        FFMA  R12, R3, R27, R12     ; C += Od f_att Ip kd max(N.L, 0)
+        LDG   R3, [R5+20]
+        FMUL  R3, R3, R11
+        FFMA  R13, R3, R28, R13
+        LDG   R3, [R5+24]
+        FMUL  R3, R3, R11
+        FFMA  R10, R3, R29, R10
+        LI    R6, 1.0               ; (R.V)^n: n's integer bits by squarings ...
+        LI    R11, 1.0e-30
+        FMAX  R4, R4, R11
+        MOV   R8, R4
+        LDC   R3, c[29]
+fipow:  AND   R11, R3, 1
+        ISETP.NE P5, R11, R31
+    @P5 FMUL  R6, R6, R8
+        FMUL  R8, R8, R8
+        SHR   R3, R3, 1
+        ISETP.NE P5, R3, R31
+    @P5 BRA   fipow
+        MOV   R8, R4                ; ... its fractional bits by square roots
+        LDC   R3, c[30]
+ffpow:  ISETP.EQ P5, R3, R31
+    @P5 BRA   ffdone
+        RSQ   R11, R8
+        FMUL  R8, R8, R11
+        AND   R11, R3, 128
+        ISETP.NE P5, R11, R31
+    @P5 FMUL  R6, R6, R8
+        SHL   R3, R3, 1
+        AND   R3, R3, 255
+        BRA   ffpow
+ffdone: FMUL  R6, R6, R9            ; f_att (R.V)^n
+    @!P3 MOVI R6, 0
+        LDG   R3, [R5+28]
+        FFMA  R12, R3, R6, R12      ; C += f_att Ip ks Cs (R.V)^n
+        LDG   R3, [R5+32]
+        FFMA  R13, R3, R6, R13
+        LDG   R3, [R5+36]
+        FFMA  R10, R3, R6, R10
+        IADD  R5, R5, 64
+        IADD  R7, R7, -1
+        ISETP.GT P4, R7, R31
+    @P4 BRA   plight
+plit:   FMIN  R27, R12, 1           ; the colour, at most 1
+        FMIN  R28, R13, 1
+        FMIN  R29, R10, 1
+unlit:
+        LDC   R3, c[25]
+        ISETP.NE P1, R3, R31
+    @P1 BRA   store8                ; early depth, no blending, 3-3-2: straight to the buffer (no alpha)
 ; ---- 6. late tests, in OpenGL's order
         AND   R3, R24, 1
         ISETP.NE P1, R3, R31

@@ -48,7 +48,7 @@ from firmware.pipeline3d.transform import DEPTH_MAX, SUBPIXEL, is_perspective, n
 from firmware.sm.renderer import load_kernel
 
 BLOCK_THREADS = 128
-RECORD_WORDS = 16                  # one triangle's set-up record (15 words used; 64 bytes)
+RECORD_WORDS = 64                  # one triangle's set-up record (15 words, 33 for Phong; 256 bytes)
 MAX_CHUNK_TRIANGLES = (1 << 12) - 1    # a quad word holds its triangle in 12 bits (x, y in 10 each),
                                        # and the chunk's null triangle (the padding quads') follows it
 NULL_RECORD = np.zeros(RECORD_WORDS, dtype=np.uint32)
@@ -56,7 +56,8 @@ NULL_RECORD[1:6:2] = 0xFFFFFFFF        # every C = -1, a = b = 0: w = -1 at ever
 DEPTH_FRACTION_BITS = 6            # the depth plane's integers are 1/64 of a depth unit
 MAX_LIGHTS = 16
 LIGHT_WORDS = 16
-VERTEX_INPUTS, VERTEX_OUTPUTS = 6, 13
+VERTEX_INPUTS, VERTEX_OUTPUTS = 6, 16
+LIGHT_TABLE_BYTES = MAX_LIGHTS * LIGHT_WORDS * 4     # at the start of the scratch area
 # OpenGL's comparison functions: the low three bits of GL_NEVER (0x0200) .. GL_ALWAYS (0x0207)
 FUNCS = {"never": 0, "less": 1, "equal": 2, "lequal": 3, "greater": 4, "notequal": 5, "gequal": 6,
          "always": 7}
@@ -135,6 +136,7 @@ class SMFrame:
     clip: np.ndarray                 # (V, 4) the vertex stage's clip coordinates (float32 -> 64)
     eye: np.ndarray                  # (V, 3) its eye coordinates
     lit: np.ndarray                  # (V, 6) its D and S
+    normals: np.ndarray              # (V, 3) its unit eye normals
     counters: dict = field(default_factory=dict)
     depth_base: int = 0
     stencil_base: int | None = None
@@ -216,27 +218,11 @@ class SMPipeline3D:
     # ------------------------------------------------------------------ 1. vertex stage
     def vertex_stage(self, positions, normals, mv, mvp, lighting: Lighting, view, material, parallel: bool,
                      scratch: int, scratch_size: int, counters: dict) -> np.ndarray:
-        """(N, 13) float64: clip xyzw, eye xyz, D rgb, S rgb from ``vertex.asm``."""
-        lights = lighting.eye_space(view)
-        if len(lights) > MAX_LIGHTS:
-            raise ValueError(f"at most {MAX_LIGHTS} lights")
-        table = np.zeros((max(len(lights), 1), LIGHT_WORDS), dtype=np.uint32)
-        spec = np.asarray(material.specular_colour, float)
-        for i, (kind, vec, ip, att) in enumerate(lights):
-            table[i, 0] = 0 if kind == "point" else 1
-            table[i, 1:4] = _f32_bits(vec)
-            table[i, 4:7] = _f32_bits(ip * material.kd)
-            table[i, 7:10] = _f32_bits(ip * material.ks * spec)
-            table[i, 10:13] = _f32_bits(att if att is not None else (1.0, 0.0, 0.0))
-        n_exp = max(float(material.shininess), 0.0)
-        whole = int(np.floor(n_exp))
-        frac = int(np.rint((n_exp - whole) * 256))
-        if frac == 256:
-            whole, frac = whole + 1, 0
+        """(N, 16) float64: clip xyzw, eye xyz, D rgb, S rgb, unit eye normal from ``vertex.asm``."""
+        table, whole, frac = self.light_table(lighting, view, material)
         light_addr = scratch
         self._write(light_addr, table)
-        area = scratch + table.nbytes
-        area = -(-area // 128) * 128
+        area = scratch + LIGHT_TABLE_BYTES
         room = scratch + scratch_size - area
         per = 4 * (VERTEX_INPUTS + VERTEX_OUTPUTS)
         chunk = (room // per) // 32 * 32
@@ -247,7 +233,7 @@ class SMPipeline3D:
         ambient = material.ka * np.asarray(lighting.ambient, float)
         consts = np.zeros(49, dtype=np.uint32)
         consts[4] = int(parallel)
-        consts[5] = len(lights)
+        consts[5] = len(lighting.lights)
         consts[6] = whole
         consts[7] = frac
         consts[8:24] = _f32_bits(mvp.reshape(-1))
@@ -269,6 +255,27 @@ class SMPipeline3D:
             out[start:start + m] = res[:, :m].view(np.float32).T
         return out
 
+    @staticmethod
+    def light_table(lighting: Lighting, view, material):
+        """(the lights' 16-word records, n's integer part, n's 8 fractional bits) for the kernels."""
+        lights = lighting.eye_space(view)
+        if len(lights) > MAX_LIGHTS:
+            raise ValueError(f"at most {MAX_LIGHTS} lights")
+        table = np.zeros((max(len(lights), 1), LIGHT_WORDS), dtype=np.uint32)
+        spec = np.asarray(material.specular_colour, float)
+        for i, (kind, vec, ip, att) in enumerate(lights):
+            table[i, 0] = 0 if kind == "point" else 1
+            table[i, 1:4] = _f32_bits(vec)
+            table[i, 4:7] = _f32_bits(ip * material.kd)
+            table[i, 7:10] = _f32_bits(ip * material.ks * spec)
+            table[i, 10:13] = _f32_bits(att if att is not None else (1.0, 0.0, 0.0))
+        n_exp = max(float(material.shininess), 0.0)
+        whole = int(np.floor(n_exp))
+        frac = int(np.rint((n_exp - whole) * 256))
+        if frac == 256:
+            whole, frac = whole + 1, 0
+        return table, whole, frac
+
     # ------------------------------------------------------------------ the frame
     def render(self, mesh: Mesh, view, projection, width: int, height: int, lighting: Lighting | None = None,
                shading: str = "gouraud", target: ColourTarget | None = None, ops: FragmentOps | None = None,
@@ -281,8 +288,8 @@ class SMPipeline3D:
         depth function "always").  ``alpha``: per-face alpha (F,) or one value (default 1).
         ``cull``: the notes' back-face test (False: both sides drawn, as ``pipeline3d.render``'s).
         """
-        if shading not in ("flat", "gouraud"):
-            raise ValueError(f"the SM shades 'flat' or 'gouraud', not {shading!r} (Phong runs on the controller)")
+        if shading not in ("flat", "gouraud", "phong"):
+            raise ValueError(f"the SM shades 'flat', 'gouraud' or 'phong', not {shading!r}")
         if order not in ("submission", "painter"):
             raise ValueError(f"unknown order {order!r}")
         ops = ops or FragmentOps()
@@ -316,7 +323,7 @@ class SMPipeline3D:
         mat = mesh.material
         vs = self.vertex_stage(mesh.vertices, mesh.normals, mv, mvp, lighting, view, mat, not persp,
                                scratch, scratch_size, counters)
-        clip, eye, lit = vs[:, 0:4], vs[:, 4:7], vs[:, 7:13]
+        clip, eye, lit, nrm = vs[:, 0:4], vs[:, 4:7], vs[:, 7:13], vs[:, 13:16]
         counters["vertices_transformed"] = len(vs)
 
         # 2. primitive assembly and back-face culling on the controller
@@ -329,6 +336,8 @@ class SMPipeline3D:
         if shading == "gouraud":
             corner = lit[f[face_ids]]                                   # (T, 3, 6)
             colours = np.clip(od[:, None] * corner[..., 0:3] + corner[..., 3:6], 0.0, 1.0)
+        elif shading == "phong":                                        # lit at each fragment
+            colours = np.repeat(od[:, None], 3, axis=1)
         else:
             tri = mesh.vertices[f[face_ids]]
             centroid = tri.mean(axis=1)
@@ -337,7 +346,8 @@ class SMPipeline3D:
                                    counters)[:, 7:13] if len(face_ids) else np.zeros((0, 6))
             colours = np.repeat(np.clip(od * fl[:, 0:3] + fl[:, 3:6], 0.0, 1.0)[:, None], 3, axis=1)
         a = np.broadcast_to(np.asarray(1.0 if alpha is None else alpha, float), (len(f),))[face_ids]
-        attrs = np.concatenate([clip[f[face_ids]], colours, np.repeat(a[:, None, None], 3, axis=1)], axis=2)
+        attrs = np.concatenate([clip[f[face_ids]], colours, np.repeat(a[:, None, None], 3, axis=1),
+                                eye[f[face_ids]], nrm[f[face_ids]]], axis=2)
 
         # clipping against the view volume (guard band: 32-bit edge functions), the viewport
         g = guard_band(W, H)
@@ -357,12 +367,19 @@ class SMPipeline3D:
             counters["depth_sort_keys"] = len(o)
         counters["triangles_set_up"] = len(s)
         records = self.records(s, attrs)
-        frame = SMFrame(s, tri_face, records, attrs[..., 4:7], attrs[..., 3], clip, eye, lit, counters,
+        frame = SMFrame(s, tri_face, records, attrs[..., 4:7], attrs[..., 3], clip, eye, lit, nrm, counters,
                         depth_base, stencil_base, W, H)
 
         # 4. binning and 5. the fragment stage
         consts = self.fragment_constants(target, W, H, ops, depth_base, stencil_base)
-        self.fragment_stage(s, records, consts, scratch, scratch_size, counters)
+        if shading == "phong":
+            table, whole, frac = self.light_table(lighting, view, mat)
+            self._write(scratch, table)
+            consts[26], consts[27], consts[28], consts[29], consts[30] = 1, scratch, len(lighting.lights), whole, frac
+            consts[31:34] = _f32_bits(mat.ka * np.asarray(lighting.ambient, float)).astype(np.int64)
+            consts[34] = int(not persp)
+        self.fragment_stage(s, records, consts, scratch + LIGHT_TABLE_BYTES, scratch_size - LIGHT_TABLE_BYTES,
+                            counters)
         self.last = frame
         return frame
 
@@ -385,6 +402,8 @@ class SMPipeline3D:
         rec[:, 9:12] = _f32_bits(1.0 / attrs[..., 3])
         c8 = np.rint(np.clip(attrs[..., 4:8], 0.0, 1.0) * 255).astype(np.uint32)       # (T, 3, 4) RGBA
         rec[:, 12:15] = c8[..., 0] | c8[..., 1] << 8 | c8[..., 2] << 16 | c8[..., 3] << 24
+        rec[:, 16:25] = _f32_bits(attrs[..., 8:11].reshape(T, 9))                     # eye positions (Phong)
+        rec[:, 25:34] = _f32_bits(attrs[..., 11:14].reshape(T, 9))                    # eye normals
         return rec
 
     @staticmethod
@@ -399,7 +418,7 @@ class SMPipeline3D:
 
     def fragment_constants(self, target: ColourTarget, W: int, H: int, ops: FragmentOps, depth_base: int,
                            stencil_base) -> np.ndarray:
-        c = np.zeros(26, dtype=np.int64)
+        c = np.zeros(35, dtype=np.int64)
         c[3], c[4], c[5] = target.base, target.stride, FORMATS.index(target.format)
         c[6], c[7] = depth_base, 4 * W
         x0, y0, x1, y1 = 0, 0, W, H

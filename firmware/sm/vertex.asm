@@ -13,7 +13,8 @@
 ; Flat shading runs the same kernel once per face, on its centroid and face normal.
 ;
 ; Inputs: six float arrays x, y, z, nx, ny, nz (object space), ``stride`` bytes apart.
-; Outputs: thirteen float arrays, ``stride`` bytes apart: clip x y z w, eye x y z, D r g b, S r g b.
+; Outputs: sixteen float arrays, ``stride`` bytes apart: clip x y z w, eye x y z, D r g b, S r g b,
+; the unit normal in eye space x y z.
 ; x^n without a power instruction: n's integer part by repeated squaring (its bits), its first
 ; eight fractional bits by repeated square roots (y RSQ(y)), multiplied in where n has a 1.
 ;
@@ -262,4 +263,10 @@ lit:    STG   [R1+0], R24
         STG   [R1+0], R28
         IADD  R1, R1, R2
         STG   [R1+0], R29
+        IADD  R1, R1, R2
+        STG   [R1+0], R16           ; the unit normal, eye space (for Phong shading)
+        IADD  R1, R1, R2
+        STG   [R1+0], R17
+        IADD  R1, R1, R2
+        STG   [R1+0], R18
         EXIT

@@ -316,8 +316,12 @@ def test_on_the_gpu_board_the_cube_is_drawn_by_the_sms_kernels(shading):
         both = (shown > 0) & (expected > 0)
         for shift, mask in ((5, 7), (2, 7), (0, 3)):
             assert np.abs((shown[both] >> shift & mask) - (expected[both] >> shift & mask)).max() <= 1
-        # Phong has no kernel: that frame is the controller's
+        # Phong runs on the SMs too; Warnock's method has no kernel: that frame is the controller's
         g.set_shading(1, "phong")
+        g.update_workstation(1)
+        _shown(machine)
+        assert interp.sm_frame3d is not None and interp.last_frame3d is None
+        g.set_hidden_surface_method(1, "warnock")
         g.update_workstation(1)
         _shown(machine)
         assert interp.sm_frame3d is None and interp.last_frame3d is not None

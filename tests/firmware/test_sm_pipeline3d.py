@@ -123,6 +123,21 @@ def test_the_whole_sm_pipeline_agrees_with_the_controllers():
     assert np.abs(pipe.depth(frame)[both] - ctl.depth[both]).max() <= 64
 
 
+def test_phong_shading_lights_each_fragment_as_the_controllers_phong():
+    v, f = sphere(11, 13)
+    mesh = Mesh(v, f, colours=(0.9, 0.5, 0.2), material=Material(ks=0.6, shininess=12.25))
+    view = look_at((0, 0.4, 2.6), (0, 0, 0))
+    gpu, pipe, frame = draw(mesh, view, shading="phong")
+    ctl = render(mesh, view, PERSP, W, H, LIGHTS, shading="phong")
+    gouraud = render(mesh, view, PERSP, W, H, LIGHTS, shading="gouraud")
+    img = rgba(gpu)
+    both = (img[..., 3] > 0) & (ctl.face >= 0)
+    assert both.sum() > 500
+    assert np.abs(img[..., :3][both] - ctl.rgb_bytes()[both]).max() <= 2
+    # and it is Phong's picture, not Gouraud's: the highlight differs
+    assert np.abs(img[..., :3][both] - gouraud.rgb_bytes()[both]).max() > 10
+
+
 def test_the_vertex_stage_transforms_and_lights_as_the_controller():
     v, f = sphere(7, 9)
     mat = Material(ka=0.3, kd=0.6, ks=0.5, shininess=7.5)
@@ -140,6 +155,13 @@ def test_the_vertex_stage_transforms_and_lights_as_the_controller():
     np.testing.assert_allclose(frame.lit[:, 3:6], black, atol=2e-5)
     white = illuminate(eye, nrm, np.ones_like(eye), Material(mat.ka, mat.kd, 0, 1), LIGHTS.ambient, lights, False)
     np.testing.assert_allclose(np.minimum(frame.lit[:, 0:3], 1), white, atol=2e-5)
+    unit = nrm / np.linalg.norm(nrm, axis=1, keepdims=True)
+    np.testing.assert_allclose(pipe_normals(frame), unit, atol=1e-5)
+
+
+def pipe_normals(frame):
+    """The vertex stage's unit eye normals (the corners' attributes Phong interpolates)."""
+    return frame.normals
 
 
 # ---------------------------------------------------------------- the fill rule, back faces
@@ -268,5 +290,5 @@ def test_unknown_functions_and_shadings_are_refused():
     for ops in (FragmentOps(depth_func="sometimes"), FragmentOps(stencil=StencilTest(fail="explode"))):
         with pytest.raises(ValueError):
             draw(square(), ops=ops)
-    with pytest.raises(ValueError, match="Phong"):
-        draw(square(), shading="phong")
+    with pytest.raises(ValueError, match="gouraud"):
+        draw(square(), shading="toon")
