@@ -30,9 +30,10 @@ edge function at every pixel of the buffer inside them, so coverage is exact, an
 plane's integers are what numpy computes (``SMFrame.plane_depth``).  Colour is float32 on the
 SM (float64 on the controller): within a stated tolerance (tests/firmware/test_sm_pipeline3d.py).
 
-Phong shading (per-fragment lighting) and the controller's other hidden-surface methods are not
-SIMT kernels: ``firmware.interpreter.three_d`` renders those on the controller.  Painter's and
-back-face-only orders can run here (``order``/depth function ALWAYS) -- see ``render``.
+Phong shading interpolates the eye position and normal and lights every fragment (the vertex
+stage's formula, in ``fragment.asm``).  Warnock's method is not a SIMT kernel:
+``firmware.interpreter.three_d`` renders it on the controller.  Painter's and back-face-only
+orders run here (``order``, depth function ALWAYS) -- see ``render``.
 """
 from __future__ import annotations
 
@@ -283,7 +284,7 @@ class SMPipeline3D:
                clear_stencil: int | None = 0, cull: bool = True) -> SMFrame:
         """Render ``mesh`` into ``target`` (``width`` x ``height`` pixels), returning an ``SMFrame``.
 
-        ``shading``: "flat" or "gouraud".  ``order``: "submission" (as given) or "painter" (the
+        ``shading``: "flat", "gouraud" or "phong".  ``order``: "submission" (as given) or "painter" (the
         controller sorts the set-up triangles farthest first, the notes' depth sort; use it with
         depth function "always").  ``alpha``: per-face alpha (F,) or one value (default 1).
         ``cull``: the notes' back-face test (False: both sides drawn, as ``pipeline3d.render``'s).
