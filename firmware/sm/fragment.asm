@@ -30,7 +30,7 @@
 ; compared with the stored one (alpha: with the reference; stencil: ref & mask with s & mask).
 ; Stencil operations: 0 keep, 1 zero, 2 replace, 3 incr (saturating), 4 decr (saturating), 5 invert.
 ;
-; Triangle record (64 words, 15 used, 34 for Phong): +0 (a_i | b_i << 16, C_i) for edges 0, 1, 2 (a_i, b_i 16-bit signed:
+; Triangle record (16 words, 15 used; for Phong 64 words, 34 used): +0 (a_i | b_i << 16, C_i) for edges 0, 1, 2 (a_i, b_i 16-bit signed:
 ;   w_i = 16 (a_i px + b_i py) + C_i), +24 zA zB zC, +36 1/W0 1/W1 1/W2, +48 the corners' colours,
 ;   8 bits each: r | g << 8 | b << 16 | a << 24 (one load per corner: a load costs the simulated
 ;   SM far more than the shifts that unpack it); for Phong +64 the corners' eye positions P0 P1 P2
@@ -43,9 +43,10 @@
 ;   16 depth write), c[13] depth function, c[14] alpha function, c[15] alpha reference (float),
 ;   c[16] stencil function, c[17] reference, c[18] compare mask, c[19] write mask, c[20] fail op,
 ;   c[21] depth-fail op, c[22] depth-pass op, c[23] stencil buffer's byte address (words),
-;   c[24] its bytes per row, c[25] 1: the fast path (early depth test, no blending, 3-3-2),
+;   c[24] its bytes per row, c[25] 1: the fast path (early depth test, no blending, 3-3-2, not Phong),
 ;   c[26] 1: Phong shading, c[27] the light table's byte address (vertex.asm's layout), c[28] lights,
-;   c[29] n's integer part, c[30] its 8 fractional bits, c[31..33] ka Ia (rgb), c[34] 1: parallel.
+;   c[29] n's integer part, c[30] its 8 fractional bits, c[31..33] ka Ia (rgb), c[34] 1: parallel,
+;   c[35] log2 of a triangle record's bytes (6; Phong: 8).
 ; The scissor is given by its first and last column and row (c[9], c[11]: the last, inclusive).
 ;
 ; Cost: the simulator spends most on memory instructions and on guarded branches and exits (each
@@ -71,7 +72,8 @@
         SHL   R7, R7, 1
         IADD  R2, R2, R7            ; py
         SHR   R5, R6, 20
-        SHL   R5, R5, 8
+        LDC   R3, c[35]             ; log2 of a record's bytes
+        SHL   R5, R5, R3
         LDC   R3, c[2]
         IADD  R5, R5, R3            ; my triangle's record
         LDC   R3, c[7]
@@ -205,6 +207,9 @@
         AND   R3, R3, 255
         I2F   R3, R3
         FFMA  R29, R3, R11, R29     ; blue
+        LDC   R3, c[25]
+        ISETP.NE P1, R3, R31
+    @P1 BRA   store8                ; early depth, no blending, 3-3-2: straight to the buffer (no alpha, not Phong)
         SHR   R3, R20, 24
         I2F   R3, R3
         FMUL  R30, R3, R7
@@ -384,9 +389,6 @@ plit:   FMIN  R27, R12, 1           ; the colour, at most 1
         FMIN  R28, R13, 1
         FMIN  R29, R10, 1
 unlit:
-        LDC   R3, c[25]
-        ISETP.NE P1, R3, R31
-    @P1 BRA   store8                ; early depth, no blending, 3-3-2: straight to the buffer (no alpha)
 ; ---- 6. late tests, in OpenGL's order
         AND   R3, R24, 1
         ISETP.NE P1, R3, R31

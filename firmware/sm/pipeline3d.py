@@ -49,11 +49,11 @@ from firmware.pipeline3d.transform import DEPTH_MAX, SUBPIXEL, is_perspective, n
 from firmware.sm.renderer import load_kernel
 
 BLOCK_THREADS = 128
-RECORD_WORDS = 64                  # one triangle's set-up record (15 words, 33 for Phong; 256 bytes)
+RECORD_WORDS = 16                  # one triangle's set-up record: 15 words used (64 bytes) ...
+PHONG_RECORD_WORDS = 64            # ... 34 with Phong's eye positions and normals (256 bytes)
 MAX_CHUNK_TRIANGLES = (1 << 12) - 1    # a quad word holds its triangle in 12 bits (x, y in 10 each),
                                        # and the chunk's null triangle (the padding quads') follows it
-NULL_RECORD = np.zeros(RECORD_WORDS, dtype=np.uint32)
-NULL_RECORD[1:6:2] = 0xFFFFFFFF        # every C = -1, a = b = 0: w = -1 at every pixel, no fragment
+NULL_C = 0xFFFFFFFF                    # the null triangle: every C = -1, a = b = 0: w = -1, no fragment
 DEPTH_FRACTION_BITS = 6            # the depth plane's integers are 1/64 of a depth unit
 MAX_LIGHTS = 16
 LIGHT_WORDS = 16
@@ -367,7 +367,7 @@ class SMPipeline3D:
             attrs, tri_face = attrs[o], tri_face[o]
             counters["depth_sort_keys"] = len(o)
         counters["triangles_set_up"] = len(s)
-        records = self.records(s, attrs)
+        records = self.records(s, attrs, phong=shading == "phong")
         frame = SMFrame(s, tri_face, records, attrs[..., 4:7], attrs[..., 3], clip, eye, lit, nrm, counters,
                         depth_base, stencil_base, W, H)
 
@@ -379,15 +379,17 @@ class SMPipeline3D:
             consts[26], consts[27], consts[28], consts[29], consts[30] = 1, scratch, len(lighting.lights), whole, frac
             consts[31:34] = _f32_bits(mat.ka * np.asarray(lighting.ambient, float)).astype(np.int64)
             consts[34] = int(not persp)
+            consts[35] = 8
+            consts[25] = 0                             # Phong's lighting comes after the fast path's branch
         self.fragment_stage(s, records, consts, scratch + LIGHT_TABLE_BYTES, scratch_size - LIGHT_TABLE_BYTES,
                             counters)
         self.last = frame
         return frame
 
-    def records(self, s: Setup, attrs: np.ndarray) -> np.ndarray:
+    def records(self, s: Setup, attrs: np.ndarray, phong: bool = False) -> np.ndarray:
         """(T, 32) uint32 set-up records of ``fragment.asm``."""
         T = len(s)
-        rec = np.zeros((T, RECORD_WORDS), dtype=np.uint32)
+        rec = np.zeros((T, PHONG_RECORD_WORDS if phong else RECORD_WORDS), dtype=np.uint32)
         if T == 0:
             return rec
         tl = s.top_left.astype(np.int64)
@@ -403,8 +405,9 @@ class SMPipeline3D:
         rec[:, 9:12] = _f32_bits(1.0 / attrs[..., 3])
         c8 = np.rint(np.clip(attrs[..., 4:8], 0.0, 1.0) * 255).astype(np.uint32)       # (T, 3, 4) RGBA
         rec[:, 12:15] = c8[..., 0] | c8[..., 1] << 8 | c8[..., 2] << 16 | c8[..., 3] << 24
-        rec[:, 16:25] = _f32_bits(attrs[..., 8:11].reshape(T, 9))                     # eye positions (Phong)
-        rec[:, 25:34] = _f32_bits(attrs[..., 11:14].reshape(T, 9))                    # eye normals
+        if phong:
+            rec[:, 16:25] = _f32_bits(attrs[..., 8:11].reshape(T, 9))                 # eye positions
+            rec[:, 25:34] = _f32_bits(attrs[..., 11:14].reshape(T, 9))                # eye normals
         return rec
 
     @staticmethod
@@ -419,7 +422,8 @@ class SMPipeline3D:
 
     def fragment_constants(self, target: ColourTarget, W: int, H: int, ops: FragmentOps, depth_base: int,
                            stencil_base) -> np.ndarray:
-        c = np.zeros(35, dtype=np.int64)
+        c = np.zeros(36, dtype=np.int64)
+        c[35] = 6                                      # log2 of a record's bytes (Phong: 8)
         c[3], c[4], c[5] = target.base, target.stride, FORMATS.index(target.format)
         c[6], c[7] = depth_base, 4 * W
         x0, y0, x1, y1 = 0, 0, W, H
@@ -456,7 +460,7 @@ class SMPipeline3D:
         qx0, qx1 = s.x0 // 2, s.x1 // 2
         qy0, qy1 = s.y0 // 2, s.y1 // 2
         cand = np.maximum(qx1 - qx0 + 1, 0) * np.maximum(qy1 - qy0 + 1, 0)
-        max_tris = max(1, min(MAX_CHUNK_TRIANGLES, (scratch_size // 2) // (4 * RECORD_WORDS) - 1))
+        max_tris = max(1, min(MAX_CHUNK_TRIANGLES, (scratch_size // 2) // (4 * records.shape[1]) - 1))
         rec_base = scratch
         quad_base = -(-(scratch + scratch_size // 2) // 128) * 128
         quad_room = (scratch + scratch_size - quad_base) // 4 // 32 * 32 - 32
@@ -508,7 +512,9 @@ class SMPipeline3D:
         rank[o] = np.arange(len(ks)) - first
         by = np.lexsort((np.arange(len(rank)), rank))
         rank, local, qx, qy = rank[by], local[by], qx[by], qy[by]
-        self._write(rec_base, np.concatenate([records[start:stop], NULL_RECORD[None]]))
+        null_record = np.zeros((1, records.shape[1]), dtype=np.uint32)
+        null_record[0, 1:6:2] = NULL_C
+        self._write(rec_base, np.concatenate([records[start:stop], null_record]))
         null = stop - start
         consts = consts.copy()
         consts[1], consts[2] = quad_base, rec_base
