@@ -36,7 +36,7 @@
 ;   SM far more than the shifts that unpack it); for Phong +64 the corners' eye positions P0 P1 P2
 ;   and +100 their unit eye normals N0 N1 N2 (floats, 3 each).
 ; Quad (1 word): triangle << 20 | y << 10 | x, the quad's coordinates (its top-left pixel / 2).
-; Parameters: c[0] lanes (4 x quads), c[1] quads' byte address, c[2] triangles' byte address,
+; Parameters: c[0] lanes (4 x quads, whole blocks), c[1] quads' byte address, c[2] triangles' byte address,
 ;   c[3] colour buffer's byte address (pixel 0, 0), c[4] its bytes per row, c[5] format (0: 3-3-2,
 ;   1: RGBA), c[6] depth buffer's byte address, c[7] its bytes per row, c[8] scissor x0, c[9] x1,
 ;   c[10] y0, c[11] y1, c[12] flags (1 early depth, 2 alpha test, 4 stencil test, 8 blend,

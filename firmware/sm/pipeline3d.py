@@ -9,7 +9,7 @@ set-up and binning on the board's controller (numpy), in the notes' (OpenGL's) o
    by the notes' test on the SM's eye coordinates, each corner's colour min(Od D + S, 1) with
    its face's colour Od, clipping against the view volume (``pipeline3d.clip``), the viewport;
 3. **set-up** (controller, ``pipeline3d.raster.setup``): vertices snapped to 1/16 pixel, edge
-   functions, the top-left rule; per triangle a 32-word record: the edge functions in pixel
+   functions, the top-left rule; per triangle a 16-word record (64 for Phong): the edge functions in pixel
    units with the pixel centre and the top-left rule folded into the constant (covered: every
    w_i >= 0), the depth plane in 1/64 depth units anchored at the triangle's bounding box
    (``depth_planes``), 1/W of the corners (perspective-correct interpolation) and their
@@ -131,7 +131,7 @@ class ColourTarget:
 class SMFrame:
     setup: Setup
     setup_faces: np.ndarray          # mesh face of each set-up triangle
-    records: np.ndarray              # (T, 32) uint32 set-up records, as written into DRAM
+    records: np.ndarray              # (T, 16 or 64) uint32 set-up records, as written into DRAM
     corner_colours: np.ndarray       # (T, 3, 3) RGB of each set-up corner
     corner_w: np.ndarray             # (T, 3) clip w of each corner
     clip: np.ndarray                 # (V, 4) the vertex stage's clip coordinates (float32 -> 64)
@@ -387,7 +387,7 @@ class SMPipeline3D:
         return frame
 
     def records(self, s: Setup, attrs: np.ndarray, phong: bool = False) -> np.ndarray:
-        """(T, 32) uint32 set-up records of ``fragment.asm``."""
+        """(T, 16) uint32 set-up records of ``fragment.asm`` ((T, 64) with Phong's attributes)."""
         T = len(s)
         rec = np.zeros((T, PHONG_RECORD_WORDS if phong else RECORD_WORDS), dtype=np.uint32)
         if T == 0:

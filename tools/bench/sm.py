@@ -123,8 +123,6 @@ if __name__ == "__main__":
 #   sm_frame_320_cycles      the SMs' cycles for that frame (vertex + fragment launches: simulated
 #                            time, the same every run)
 def frame3d(repeats: int = 3) -> dict:
-    import numpy as np
-
     from firmware.pipeline3d import DistantLight, Lighting, Mesh, PointLight, look_at, perspective, project_vertices
     from firmware.pipeline3d.shapes import sphere
     from firmware.sm.pipeline3d import ColourTarget, SMPipeline3D
@@ -151,7 +149,6 @@ def frame3d(repeats: int = 3) -> dict:
         t0 = time.perf_counter()
         reference_zbuffer(window, W, H)
         ref = min(ref, time.perf_counter() - t0)
-    del np
     return {"sm_frame_320_s": round(best, 3), "sm_frame_vs_reference": round(best / ref, 2),
             "sm_frame_320_cycles": int(cycles)}
 
