@@ -112,6 +112,7 @@ MIN_SPOT_SIGMA_PX = 0.25         # a narrower spot lights a single pixel
 FLUSH_BELOW_LN = -80.0           # stored weights under e^-80 are flushed to zero (see above)
 TONE_LUT_SIZE = 65536            # steps of the tone-curve lookup table
 STRIP_PIXELS = 1 << 16           # read-out works in strips of about this many pixels
+DEPOSIT_CHUNK = 1 << 15          # samples deposited at once: their work buffers (~40 B each) stay in cache
 TONE_TOP_VALUE = 16.0            # perceived values above this are shown as this (16x overexposed)
 
 _LN_FLT_MIN = math.log(float(np.finfo(np.float32).tiny))     # -87.3: float32's smallest normal
@@ -257,7 +258,8 @@ def gaussian_blur(img: np.ndarray, sigma_px: float) -> np.ndarray:
 class _Scratch:
     """Work buffers for deposits of up to ``size`` samples, kept between calls."""
 
-    def __init__(self, size: int):
+    def __init__(self, size: int = 0):
+        size = size or DEPOSIT_CHUNK
         self.size = size
         self.index = np.empty(size, dtype=np.intp)
         self.column = np.empty(size, dtype=np.intp)
@@ -302,7 +304,7 @@ class CRT:
         self._time_ns = int(time_ns)
         self._variance = tuple(_spot_variance(s) for s in spot_sigma_px)
         self._kernels = [spot_kernel(s) for s in spot_sigma_px]
-        self._scratch = _Scratch(0)
+        self._scratch = _Scratch()
         self._build(get_phosphor(phosphor))
 
     # ------------------------------------------------------------------ state layout
@@ -465,6 +467,13 @@ class CRT:
         Every ``t_ns`` must be <= ``time_ns``; each sample is decayed from its own
         time to ``time_ns``. Samples outside the screen are dropped. Energy 1.0 per
         pixel of path is a full-intensity line.
+
+        The samples are checked whole first (nothing is deposited from a batch with a
+        bad sample), then worked through in chunks of ``DEPOSIT_CHUNK`` whose work
+        buffers stay in the processor's cache.  A chunk's weights depend only on each
+        sample's own time and energy and on ``time_ns``, so how a batch is chunked (or
+        split into calls at the same ``time_ns``) changes nothing, and each pixel adds
+        its samples in the order they are given.
         """
         x = np.asarray(x)
         y = np.asarray(y)
@@ -475,37 +484,10 @@ class CRT:
             raise ValueError("deposit needs four 1-D arrays of equal length (x, y, t_ns, energy)")
         if n == 0:
             return
-        if not np.issubdtype(t.dtype, np.integer):
-            raise ValueError("t_ns must be integer nanoseconds")
-        t_min, t_max = int(t.min()), int(t.max())
-        if t_max > self._time_ns:
-            raise ValueError(f"sample at t={t_max} ns is later than time_ns={self._time_ns}: "
-                             "advance_to the end of the batch first")
-        e_min, e_max = float(e.min()), float(e.max())
-        if not (e_min >= 0.0 and e_max < np.inf):
-            raise ValueError("energy must be finite and non-negative")
-        w, h = self.width, self.height
-        if not (float(x.min()) >= 0 and float(x.max()) < w and float(y.min()) >= 0 and float(y.max()) < h):
-            inside = (x >= 0) & (x < w) & (y >= 0) & (y < h)     # NaN coordinates are dropped too
-            x, y, t, e = x[inside], y[inside], t[inside], e[inside]
-            if x.size == 0:
-                return
-            t_min, t_max = int(t.min()), int(t.max())
-            e_min, e_max = float(e.min()), float(e.max())
-        if e_max == 0.0:
-            return                                 # no beam current, no light
-        m = x.shape[0]
-        s = self._scratch
-        if s.size < m:
-            s = self._scratch = _Scratch(max(m, 2 * s.size))
-        # pixel index = row * W + column (truncation is floor here: coordinates are >= 0)
-        index = s.index[:m]
-        np.copyto(index, y, casting="unsafe")
-        index *= w
-        column = s.column[:m]
-        np.copyto(column, x, casting="unsafe")
-        index += column
-        # spot class by energy per sample
+        plan = self._deposit_plan(n, t, e, None)
+        if plan is None:
+            return
+        banks, uniform_time, uniform_energy, (e_min, e_max) = plan
         lo, hi = self.spot_energy_edges
         if e_max < lo:
             cls = 0
@@ -514,82 +496,192 @@ class CRT:
         elif e_min >= lo and e_max < hi:
             cls = 1
         else:
-            cls = None
-            klass = column                         # the columns are no longer needed
-            np.greater_equal(e, lo, out=s.mask[:m])
-            np.copyto(klass, s.mask[:m])
-            np.greater_equal(e, hi, out=s.mask[:m])
-            klass += s.mask[:m]
-            self._class_used |= np.bincount(klass, minlength=self.SPOT_CLASSES) > 0
-            klass *= w * h
-            index += klass
-        if cls is not None:
-            self._class_used[cls] = True
-        # per-channel weights: E * gain_j * exp((t - t_ref_j) / tau_j), two channels per scatter
+            cls = None                             # decided chunk by chunk
+        s = self._scratch
+        w, h = self.width, self.height
+        chunk = DEPOSIT_CHUNK
+        for c0 in range(0, n, chunk):
+            xs, ys, ts, es = x[c0:c0 + chunk], y[c0:c0 + chunk], t[c0:c0 + chunk], e[c0:c0 + chunk]
+            if not (xs.min() >= 0 and xs.max() < w and ys.min() >= 0 and ys.max() < h):
+                inside = (xs >= 0) & (xs < w) & (ys >= 0) & (ys < h)    # NaN coordinates are dropped too
+                xs, ys, ts, es = xs[inside], ys[inside], ts[inside], es[inside]
+                if not xs.size:
+                    continue
+            index = self._chunk_index(s, xs, ys, es, cls)
+            self._scatter_chunk(s, index, ts, es, banks, cls, uniform_time, uniform_energy)
+
+    def pixel_index(self, x, y, energy):
+        """Where ``deposit`` puts each sample: ``(index, span)`` for ``deposit_indexed``.
+
+        ``index`` (int64): the sample's pixel ``row * W + column`` plus its spot class times
+        ``W * H``, -1 for a sample off the screen; ``span`` = (t_min, t_max, e_min, e_max,
+        classes used) of those samples with the times left out (None, None): see
+        ``deposit_indexed``.  A caller that deposits the same samples again and again (a
+        replayed frame) works this out once.
+        """
+        x = np.asarray(x)
+        y = np.asarray(y)
+        e = np.asarray(energy, dtype=np.float32)
+        w, h = self.width, self.height
+        lo, hi = self.spot_energy_edges
+        with np.errstate(invalid="ignore"):         # NaN and far-off coordinates: off the screen
+            index = np.floor(y).astype(np.int64)
+            index *= w
+            index += np.floor(x).astype(np.int64)
+        index += (e >= lo) * (w * h)
+        index += (e >= hi) * (w * h)
+        index[~((x >= 0) & (x < w) & (y >= 0) & (y < h))] = -1
+        return index, self.index_span(index, e)
+
+    def index_span(self, index, energy, t_min=None, t_max=None):
+        """The ``span`` of samples at ``index`` (from ``pixel_index``) with these energies."""
+        wh = self.width * self.height
+        n = len(index)
+        n1, n2 = np.count_nonzero(index >= wh), np.count_nonzero(index >= 2 * wh)
+        e_min, e_max = (float(energy.min()), float(energy.max())) if n else (0.0, 0.0)
+        return (t_min, t_max, e_min, e_max, (n1 < n, n1 > n2, n2 > 0))
+
+    def deposit_indexed(self, index, t_ns, energy, span) -> None:
+        """``deposit`` of samples whose places ``pixel_index`` has worked out (none off the screen).
+
+        ``span`` = (t_min, t_max, e_min, e_max, classes used): the samples' extremes, exact
+        (they decide the same things ``deposit`` decides from the samples). The result is
+        the same as ``deposit`` of the samples, to the last bit.
+        """
+        t = np.asarray(t_ns)
+        e = np.asarray(energy, dtype=np.float32)
+        n = index.shape[0]
+        if t.shape != index.shape or e.shape != index.shape or not np.issubdtype(t.dtype, np.integer):
+            raise ValueError("deposit_indexed needs index, integer t_ns and energy of equal length")
+        if n == 0:
+            return
+        plan = self._deposit_plan(n, t, e, span)
+        if plan is None:
+            return
+        banks, uniform_time, uniform_energy, _ = plan
+        self._class_used |= np.asarray(span[4], dtype=bool)
+        s = self._scratch
+        chunk = DEPOSIT_CHUNK
+        for c0 in range(0, n, chunk):
+            self._scatter_chunk(s, index[c0:c0 + chunk], t[c0:c0 + chunk], e[c0:c0 + chunk], banks, None,
+                                uniform_time, uniform_energy)
+
+    def _deposit_plan(self, n, t, e, span):
+        """Check a batch's times and energies and plan its channels' weights (None: no light)."""
+        if span is None:
+            if not np.issubdtype(t.dtype, np.integer):
+                raise ValueError("t_ns must be integer nanoseconds")
+            t_min, t_max = int(t.min()), int(t.max())
+            e_min, e_max = float(e.min()), float(e.max())
+        else:
+            t_min, t_max, e_min, e_max = span[:4]
+        if t_max > self._time_ns:
+            raise ValueError(f"sample at t={t_max} ns is later than time_ns={self._time_ns}: "
+                             "advance_to the end of the batch first")
+        if not (e_min >= 0.0 and e_max < np.inf):
+            raise ValueError("energy must be finite and non-negative")
+        if e_max == 0.0:
+            return None                            # no beam current, no light
         now = self._time_ns
         uniform_time = t_min == t_max
         uniform_energy = e_min == e_max
         ln_e = math.log(e_max) if uniform_energy else 0.0
+        # per channel, once per call: the ln of the stored weight of a unit sample deposited
+        # now, whether anything is left after the flush, and whether some samples are flushed
+        banks = []
+        for b, chs in enumerate(self._bank_channels):
+            plan = []
+            for j in chs:
+                sign = self._sign[j]
+                tau = self._tau_ns[j]
+                ln_now = (now - self._t_ref_ns[j]) / tau + self._log_gain[j] + ln_e
+                ln_max = (t_max - now) / tau + ln_now
+                if sign == 0.0 or ln_max < FLUSH_BELOW_LN:
+                    plan.append(None)
+                    continue
+                # an upper bound of what the samples add (those dropped off the screen too)
+                self._bound[j] += n * math.exp(ln_max) * (1.0 if uniform_energy else e_max)
+                plan.append((sign, np.float32(1.0 / tau), np.float32(ln_now),
+                             sign * math.exp(ln_max),
+                             (t_min - now) / tau + ln_now < FLUSH_BELOW_LN))
+            if any(p is not None for p in plan):
+                banks.append((b, plan))
+        if not banks:
+            return None
+        return banks, uniform_time, uniform_energy, (e_min, e_max)
+
+    def _chunk_index(self, s, x, y, e, cls):
+        """The scatter index of a chunk of on-screen samples (with the class offset if ``cls`` is None)."""
+        m = x.shape[0]
+        w, h = self.width, self.height
+        # pixel index = row * W + column (truncation is floor here: coordinates are >= 0)
+        index = s.index[:m]
+        np.copyto(index, y, casting="unsafe")
+        index *= w
+        column = s.column[:m]
+        np.copyto(column, x, casting="unsafe")
+        index += column
+        if cls is None:
+            # spot class by energy per sample: the class offset joins the index
+            lo, hi = self.spot_energy_edges
+            mask = s.mask[:m]
+            n_at_least = []
+            for edge in (lo, hi):
+                np.greater_equal(e, edge, out=mask)
+                n_at_least.append(np.count_nonzero(mask))
+                np.multiply(mask, w * h, out=column)
+                index += column
+            n_lo, n_hi = n_at_least
+            used = self._class_used
+            used[0] |= n_lo < m
+            used[1] |= n_lo > n_hi
+            used[2] |= n_hi > 0
+        else:
+            self._class_used[cls] = True
+        return index
+
+    def _scatter_chunk(self, s, index, t, e, banks, cls, uniform_time, uniform_energy) -> None:
+        """Weigh a chunk of samples (at most ``DEPOSIT_CHUNK``) and scatter them into the banks."""
+        m = index.shape[0]
+        now = self._time_ns
         age = s.age[:m]
         if not uniform_time:
             np.subtract(t, now, out=age, casting="unsafe")       # <= 0
-        for b, chs in enumerate(self._bank_channels):
-            if len(chs) == 2:
+        for b, plan in banks:
+            if len(plan) == 2:
                 weights = s.pair[:m]
                 parts = weights.view(np.float32).reshape(m, 2)
                 outs = (parts[:, 0], parts[:, 1])
             else:
                 weights = s.single[:m]
                 outs = (weights,)
-            lit = [self._channel_weights(j, out, e, age, t_min, t_max, e_max, ln_e,
-                                         uniform_time, uniform_energy)
-                   for j, out in zip(chs, outs)]
-            if not any(lit):
-                continue
-            for out, ok in zip(outs, lit):
-                if not ok:
+            for out, p in zip(outs, plan):
+                if p is None:
                     out.fill(0.0)
+                else:
+                    self._channel_weights(out, p, e, age, uniform_time, uniform_energy)
             target = self._bank_flat[b] if cls is None else self._bank_class_flat[b][cls]
             np.add.at(target, index, weights)
             self._bank_empty[b] = False
 
-    def _channel_weights(self, j, out, e, age, t_min, t_max, e_max, ln_e,
-                         uniform_time, uniform_energy) -> bool:
-        """Write channel j's stored weight of every sample into ``out``; False if all flushed."""
-        sign = self._sign[j]
-        if sign == 0.0:
-            return False
-        now = self._time_ns
-        tau = self._tau_ns[j]
-        # ln of the stored weight of a sample deposited now (unit energy unless uniform)
-        ln_now = (now - self._t_ref_ns[j]) / tau + self._log_gain[j] + ln_e
-        ln_max = (t_max - now) / tau + ln_now
-        if ln_max < FLUSH_BELOW_LN:
-            return False
-        m = out.shape[0]
-        self._bound[j] += m * math.exp(ln_max) * (1.0 if uniform_energy else e_max)
+    def _channel_weights(self, out, plan, e, age, uniform_time, uniform_energy) -> None:
+        """Write one channel's stored weight of every sample of a chunk into ``out``."""
+        sign, inv_tau, ln_now, c, flushing = plan
         if uniform_time:
-            c = sign * math.exp(ln_max)
             if uniform_energy:
                 out.fill(c)
             else:
                 np.multiply(e, np.float32(c), out=out)
-            return True
-        arg = self._scratch.arg[:m]
-        np.multiply(age, np.float32(1.0 / tau), out=arg)
-        arg += np.float32(ln_now)
-        if (t_min - now) / tau + ln_now < FLUSH_BELOW_LN:
+            return
+        m = out.shape[0]
+        # (numpy's vectorised exp needs a contiguous output: a pair's part is strided)
+        arg = out if out.flags.c_contiguous else self._scratch.arg[:m]
+        np.multiply(age, inv_tau, out=arg)
+        arg += ln_now
+        if flushing:
             mask = self._scratch.mask[:m]
             np.less(arg, np.float32(FLUSH_BELOW_LN), out=mask)
             np.copyto(arg, -np.inf, where=mask)          # exp(-inf) = 0, no denormals
-        # (numpy's vectorised exp needs a contiguous output: a pair's part is strided)
-        if out.flags.c_contiguous:
-            np.exp(arg, out=out)
-            if not uniform_energy:
-                np.multiply(out, e, out=out)
-            if sign < 0:
-                np.negative(out, out=out)
-            return True
         np.exp(arg, out=arg)
         if not uniform_energy:
             np.multiply(arg, e, out=out)
@@ -597,9 +689,8 @@ class CRT:
                 np.negative(out, out=out)
         elif sign < 0:
             np.negative(arg, out=out)
-        else:
+        elif arg is not out:
             np.copyto(out, arg)
-        return True
 
     # ------------------------------------------------------------------ read-out
     def _plan(self, coefficients):

@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from devices.random_scan.sampling import SampleBlock, band_blocks
+
 
 class _ScalarBlock:
     """Trace records of instructions executed one at a time: one register snapshot each."""
@@ -171,9 +173,13 @@ class FrameReplay:
             self._replay_instr0 = self.instructions
             self._replay_words0 = self.words_fetched
             self._trace = None
-            if cached.samples and len(cached.samples) > 1 and all(isinstance(c, tuple) for c in cached.samples):
-                # first replay: the frame's sample chunks (one per run) become one batch
-                cached.samples = [tuple(np.concatenate(a) for a in zip(*cached.samples))]
+            if cached.samples and all(isinstance(c, tuple) and not isinstance(c, SampleBlock)
+                                      for c in cached.samples):
+                # first replay: the frame's sample chunks (one per run) become time slices of a
+                # batch each, in band order for the tube's scatter (sampling.band_blocks)
+                whole = cached.samples[0] if len(cached.samples) == 1 else \
+                    tuple(np.concatenate(a) for a in zip(*cached.samples))
+                cached.samples = band_blocks(whole, self.crt, self.SAMPLE_BATCH)
             self._queue_samples(cached.samples, self._replay_t0)
         else:
             self._replay = None
@@ -242,6 +248,10 @@ class FrameReplay:
             keep = chunk[2] <= busy
             if keep.all():
                 kept.append(chunk)
+            elif isinstance(chunk, SampleBlock):
+                part = chunk.subset(keep, self.crt)
+                if part is not None:
+                    kept.append(part)
             elif keep.any():
                 kept.append(tuple(a[keep] for a in chunk))
         self._pending = kept
@@ -284,7 +294,9 @@ class FrameReplay:
     def _queue_samples(self, samples, t0: int) -> None:
         """Queue a recorded frame's samples (chunks, times relative to the frame) from ``t0``."""
         for chunk in samples or ():
-            if isinstance(chunk, tuple):
+            if isinstance(chunk, SampleBlock):
+                self._append_pending(chunk.shifted(t0))
+            elif isinstance(chunk, tuple):
                 x, y, t, e, blink, colour, tag = chunk
                 self._append_pending((x, y, t + t0, e, blink, colour, tag))
             else:

@@ -32,6 +32,12 @@ The sample budget (bounded by construction, whatever the display file holds)
   and ``MAX_TRACE``) until simulated time reaches them, and are sampled and deposited
   one batch at a time; each sample still decays from its own nanosecond.  Small
   batches are sampled at once, exactly as before.
+* A replayed frame's samples are kept as ``SampleBlock``s: time slices of at most
+  ``SAMPLE_BATCH`` samples, each ordered by band of screen rows (``band_blocks``), so
+  that the tube's scatter walks its memory in order instead of jumping about it.  The
+  order is stable, so the samples that land on one pixel still add up in time order and
+  the picture is the same to the last bit; the light pen, which follows the beam from
+  sample to sample, is handed them back in time order.
 * A recorded frame keeps its samples for replay only up to ``REPLAY_SAMPLE_BUDGET``;
   its rows are kept instead (sampled again on each replay, batch by batch), and a frame
   whose cached samples would pass the budget is not kept for replay at all.
@@ -54,6 +60,86 @@ REPLAY_SAMPLE_BUDGET = 1 << 20      # samples one recorded frame may keep for re
 CLIP_MARGIN_UNITS = 8.0
 SEGMENT_COLUMNS = ("x0", "y0", "x1", "y1", "t0", "t1", "kind", "intensity", "linestyle", "blink", "colour",
                    "name", "address")
+
+
+BAND_COUNT = 256                    # a replayed frame's samples are ordered by up to this many bands of rows
+
+
+class SampleBlock(tuple):
+    """Beam samples ``(x, y, t, e, blink, colour, tag)`` of one time slice, not in time order.
+
+    ``t_min`` / ``t_max``: the slice's time range; ``rank``: each sample's position in time
+    order (int32), so that the slice can be put back in time order (``in_time_order``);
+    ``index`` / ``span``: where the tube puts the samples (``CRT.pixel_index``), when it has
+    worked that out and none is off the screen (else None)."""
+
+    t_min: int
+    t_max: int
+    rank: np.ndarray
+    index: np.ndarray | None
+    span: tuple | None
+
+    @classmethod
+    def make(cls, arrays, rank, t_min: int, t_max: int, index=None, span=None) -> "SampleBlock":
+        block = cls(arrays)
+        block.rank, block.t_min, block.t_max = rank, int(t_min), int(t_max)
+        block.index, block.span = index, span
+        return block
+
+    def shifted(self, dt: int) -> "SampleBlock":
+        """The same samples ``dt`` ns later."""
+        x, y, t, e, blink, colour, tag = self
+        span = self.span
+        if span is not None:
+            span = (span[0] + dt, span[1] + dt) + span[2:]
+        return SampleBlock.make((x, y, t + dt, e, blink, colour, tag), self.rank, self.t_min + dt,
+                                self.t_max + dt, self.index, span)
+
+    def subset(self, sel: np.ndarray, crt=None) -> "SampleBlock | None":
+        """The samples where ``sel`` (a boolean mask) holds, in the same order; None if none."""
+        t = self[2][sel]
+        if not len(t):
+            return None
+        arrays = tuple(a[sel] for a in self[:2]) + (t,) + tuple(a[sel] for a in self[3:])
+        t_min, t_max = int(t.min()), int(t.max())
+        index = span = None
+        if self.index is not None and crt is not None:
+            index = self.index[sel]
+            span = crt.index_span(index, arrays[3], t_min, t_max)
+        return SampleBlock.make(arrays, self.rank[sel], t_min, t_max, index, span)
+
+    def in_time_order(self) -> tuple:
+        order = np.argsort(self.rank, kind="stable")
+        return tuple(a[order] for a in self)
+
+
+def band_blocks(samples: tuple, crt, size: int = SAMPLE_BATCH) -> list:
+    """A frame's samples (time order) as ``SampleBlock``s of ``size``: each time slice ordered,
+    stably, by band of ``height / BAND_COUNT`` (at least 8) rows of the tube ``crt``, with
+    the places the tube puts them when it can say (``pixel_index``)."""
+    t = samples[2]
+    if len(t) > 1 and (t[1:] < t[:-1]).any():
+        return [samples]                # not in time order: left as it is
+    height = crt.height
+    rows_per_band = max(8, -(-height // BAND_COUNT))
+    band = np.clip(samples[1], 0, height - 1)
+    band //= rows_per_band
+    key = band.astype(np.uint8)
+    indexed = hasattr(crt, "pixel_index") and not getattr(crt, "colour_planes", None)
+    blocks = []
+    for k0 in range(0, len(t), size):
+        order = np.argsort(key[k0:k0 + size], kind="stable")     # a radix sort on bytes
+        part = tuple(a[k0:k0 + size][order] for a in samples)
+        t_min, t_max = t[k0], t[min(len(t), k0 + size) - 1]
+        index = span = None
+        if indexed:
+            index, span = crt.pixel_index(part[0], part[1], part[3])
+            if len(index) and index.min() < 0:
+                index = span = None     # some off the screen: deposited the ordinary way
+            else:
+                span = (int(t_min), int(t_max)) + span[2:]
+        blocks.append(SampleBlock.make(part, order.astype(np.int32), t_min, t_max, index, span))
+    return blocks
 
 
 class VectorSink(Protocol):
@@ -205,6 +291,25 @@ class BeamOutput:
         pending = self._pending
         while pending and room > 0:
             chunk = pending[0]
+            if isinstance(chunk, SampleBlock):
+                # a time slice in band order: whole if time has passed it, else the part reached
+                if chunk.t_min > t_ns:
+                    break
+                if chunk.t_max <= t_ns:
+                    if len(chunk[2]) > room and parts:
+                        break
+                    parts.append(chunk)
+                    pending.pop(0)
+                    room -= len(chunk[2])
+                    continue
+                reached = chunk[2] <= t_ns
+                taken = chunk.subset(reached, self.crt)
+                if taken is not None:
+                    if len(taken[2]) > room and parts:
+                        break
+                    parts.append(taken)
+                    pending[0] = chunk.subset(~reached, self.crt)
+                break
             if not isinstance(chunk, tuple):
                 # rows waiting: sample those time has reached, a batch's worth at a time
                 if chunk[0, 4] > t_ns:
@@ -239,6 +344,9 @@ class BeamOutput:
             return None
         n = sum(len(p[2]) for p in parts)
         self._pending_samples -= n
+        if self.light_pen is not None:
+            # the pen follows the beam from sample to sample: it needs them in time order
+            parts = [p.in_time_order() if isinstance(p, SampleBlock) else p for p in parts]
         if len(parts) == 1:
             return parts[0]
         return tuple(np.concatenate(a) for a in zip(*parts))
@@ -265,6 +373,8 @@ class BeamOutput:
                 self._sense_pen(x, y, t, energy, tag)
             if getattr(self.crt, "colour_planes", None):
                 self.crt.deposit(x, y, t, energy, colour=colour)
+            elif isinstance(batch, SampleBlock) and batch.index is not None and energy is e:
+                self.crt.deposit_indexed(batch.index, t, energy, batch.span)     # places known
             else:
                 self.crt.deposit(x, y, t, energy)
 
