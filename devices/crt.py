@@ -487,7 +487,7 @@ class CRT:
         plan = self._deposit_plan(n, t, e, None)
         if plan is None:
             return
-        banks, uniform_time, uniform_energy, (e_min, e_max) = plan
+        banks, e_one, (e_min, e_max) = plan
         lo, hi = self.spot_energy_edges
         if e_max < lo:
             cls = 0
@@ -508,7 +508,7 @@ class CRT:
                 if not xs.size:
                     continue
             index = self._chunk_index(s, xs, ys, es, cls)
-            self._scatter_chunk(s, index, ts, es, banks, cls, uniform_time, uniform_energy)
+            self._scatter_chunk(s, index, ts, es, banks, cls, e_one)
 
     def pixel_index(self, x, y, energy):
         """Where ``deposit`` puts each sample: ``(index, span)`` for ``deposit_indexed``.
@@ -525,12 +525,14 @@ class CRT:
         w, h = self.width, self.height
         lo, hi = self.spot_energy_edges
         with np.errstate(invalid="ignore"):         # NaN and far-off coordinates: off the screen
-            index = np.floor(y).astype(np.int64)
+            index = y.astype(np.int64)              # truncation is floor on the screen
             index *= w
-            index += np.floor(x).astype(np.int64)
-        index += (e >= lo) * (w * h)
-        index += (e >= hi) * (w * h)
-        index[~((x >= 0) & (x < w) & (y >= 0) & (y < h))] = -1
+            index += x.astype(np.int64)
+        np.add(index, w * h, out=index, where=e >= lo)
+        np.add(index, w * h, out=index, where=e >= hi)
+        off = ~((x >= 0) & (x < w) & (y >= 0) & (y < h))
+        if off.any():
+            index[off] = -1
         return index, self.index_span(index, e)
 
     def index_span(self, index, energy, t_min=None, t_max=None):
@@ -541,12 +543,13 @@ class CRT:
         e_min, e_max = (float(energy.min()), float(energy.max())) if n else (0.0, 0.0)
         return (t_min, t_max, e_min, e_max, (n1 < n, n1 > n2, n2 > 0))
 
-    def deposit_indexed(self, index, t_ns, energy, span) -> None:
+    def deposit_indexed(self, index, t_ns, energy, span, t_offset: int = 0) -> None:
         """``deposit`` of samples whose places ``pixel_index`` has worked out (none off the screen).
 
-        ``span`` = (t_min, t_max, e_min, e_max, classes used): the samples' extremes, exact
-        (they decide the same things ``deposit`` decides from the samples). The result is
-        the same as ``deposit`` of the samples, to the last bit.
+        The samples are at ``t_ns + t_offset``; ``span`` = (t_min, t_max, e_min, e_max, classes
+        used): their extremes (times with the offset), exact (they decide the same things
+        ``deposit`` decides from the samples). The result is the same as ``deposit`` of the
+        samples, to the last bit.
         """
         t = np.asarray(t_ns)
         e = np.asarray(energy, dtype=np.float32)
@@ -558,13 +561,13 @@ class CRT:
         plan = self._deposit_plan(n, t, e, span)
         if plan is None:
             return
-        banks, uniform_time, uniform_energy, _ = plan
+        banks, e_one, _ = plan
         self._class_used |= np.asarray(span[4], dtype=bool)
         s = self._scratch
         chunk = DEPOSIT_CHUNK
         for c0 in range(0, n, chunk):
             self._scatter_chunk(s, index[c0:c0 + chunk], t[c0:c0 + chunk], e[c0:c0 + chunk], banks, None,
-                                uniform_time, uniform_energy)
+                                e_one, int(t_offset))
 
     def _deposit_plan(self, n, t, e, span):
         """Check a batch's times and energies and plan its channels' weights (None: no light)."""
@@ -583,9 +586,10 @@ class CRT:
         if e_max == 0.0:
             return None                            # no beam current, no light
         now = self._time_ns
-        uniform_time = t_min == t_max
-        uniform_energy = e_min == e_max
-        ln_e = math.log(e_max) if uniform_energy else 0.0
+        # every sample's weight is worked out the same way whatever else is in the batch (so that
+        # how the beam is batched changes nothing, to the last bit): energy multiplies it, unless
+        # every sample has the same (then a scalar does, or nothing for energy 1)
+        e_one = None if e_min != e_max else np.float32(e_max)
         # per channel, once per call: the ln of the stored weight of a unit sample deposited
         # now, whether anything is left after the flush, and whether some samples are flushed
         banks = []
@@ -594,21 +598,20 @@ class CRT:
             for j in chs:
                 sign = self._sign[j]
                 tau = self._tau_ns[j]
-                ln_now = (now - self._t_ref_ns[j]) / tau + self._log_gain[j] + ln_e
+                ln_now = (now - self._t_ref_ns[j]) / tau + self._log_gain[j]
                 ln_max = (t_max - now) / tau + ln_now
                 if sign == 0.0 or ln_max < FLUSH_BELOW_LN:
                     plan.append(None)
                     continue
                 # an upper bound of what the samples add (those dropped off the screen too)
-                self._bound[j] += n * math.exp(ln_max) * (1.0 if uniform_energy else e_max)
+                self._bound[j] += n * math.exp(ln_max) * e_max
                 plan.append((sign, np.float32(1.0 / tau), np.float32(ln_now),
-                             sign * math.exp(ln_max),
                              (t_min - now) / tau + ln_now < FLUSH_BELOW_LN))
             if any(p is not None for p in plan):
                 banks.append((b, plan))
         if not banks:
             return None
-        return banks, uniform_time, uniform_energy, (e_min, e_max)
+        return banks, e_one, (e_min, e_max)
 
     def _chunk_index(self, s, x, y, e, cls):
         """The scatter index of a chunk of on-screen samples (with the class offset if ``cls`` is None)."""
@@ -640,13 +643,13 @@ class CRT:
             self._class_used[cls] = True
         return index
 
-    def _scatter_chunk(self, s, index, t, e, banks, cls, uniform_time, uniform_energy) -> None:
-        """Weigh a chunk of samples (at most ``DEPOSIT_CHUNK``) and scatter them into the banks."""
+    def _scatter_chunk(self, s, index, t, e, banks, cls, e_one, t_offset=0) -> None:
+        """Weigh a chunk of samples (at most ``DEPOSIT_CHUNK``, at ``t + t_offset``) and scatter
+        them into the banks."""
         m = index.shape[0]
-        now = self._time_ns
         age = s.age[:m]
-        if not uniform_time:
-            np.subtract(t, now, out=age, casting="unsafe")       # <= 0
+        # the age in whole ns (exact in int64 whatever the offset), then float32
+        np.subtract(t, self._time_ns - t_offset, out=age, casting="unsafe")       # <= 0
         for b, plan in banks:
             if len(plan) == 2:
                 weights = s.pair[:m]
@@ -659,20 +662,15 @@ class CRT:
                 if p is None:
                     out.fill(0.0)
                 else:
-                    self._channel_weights(out, p, e, age, uniform_time, uniform_energy)
+                    self._channel_weights(out, p, e, age, e_one)
             target = self._bank_flat[b] if cls is None else self._bank_class_flat[b][cls]
             np.add.at(target, index, weights)
             self._bank_empty[b] = False
 
-    def _channel_weights(self, out, plan, e, age, uniform_time, uniform_energy) -> None:
-        """Write one channel's stored weight of every sample of a chunk into ``out``."""
-        sign, inv_tau, ln_now, c, flushing = plan
-        if uniform_time:
-            if uniform_energy:
-                out.fill(c)
-            else:
-                np.multiply(e, np.float32(c), out=out)
-            return
+    def _channel_weights(self, out, plan, e, age, e_one) -> None:
+        """Write one channel's stored weight of every sample of a chunk into ``out``:
+        ``sign * E * exp(age / tau + ln_now)`` in float32, the same arithmetic for every sample."""
+        sign, inv_tau, ln_now, flushing = plan
         m = out.shape[0]
         # (numpy's vectorised exp needs a contiguous output: a pair's part is strided)
         arg = out if out.flags.c_contiguous else self._scratch.arg[:m]
@@ -683,14 +681,14 @@ class CRT:
             np.less(arg, np.float32(FLUSH_BELOW_LN), out=mask)
             np.copyto(arg, -np.inf, where=mask)          # exp(-inf) = 0, no denormals
         np.exp(arg, out=arg)
-        if not uniform_energy:
+        if e_one is None:
             np.multiply(arg, e, out=out)
-            if sign < 0:
-                np.negative(out, out=out)
-        elif sign < 0:
-            np.negative(arg, out=out)
+        elif e_one != 1.0:
+            np.multiply(arg, e_one, out=out)             # the same product as with the array
         elif arg is not out:
             np.copyto(out, arg)
+        if sign < 0:
+            np.negative(out, out=out)
 
     # ------------------------------------------------------------------ read-out
     def _plan(self, coefficients):

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from devices.random_scan.sampling import SampleBlock, band_blocks
+from devices.random_scan.sampling import BandedSlice, PendingSlice, band_slices
 
 
 class _ScalarBlock:
@@ -91,7 +91,8 @@ class _FrameTrace:
     """
 
     __slots__ = ("generation", "entry", "blocks", "n", "start_arr", "end_arr", "switch_arr", "words_arr",
-                 "motion_idx", "block_off", "samples", "ends_with_sync", "cycles", "kept_samples")
+                 "motion_idx", "block_off", "samples", "ends_with_sync", "cycles", "kept_samples",
+                 "banded")
 
     def __init__(self, generation, entry):
         self.generation = generation
@@ -106,6 +107,7 @@ class _FrameTrace:
         self.block_off = None
         self.samples = None             # the frame's beam: sample chunks and rows (times relative)
         self.kept_samples = 0           # samples in ``samples`` (bounded: REPLAY_SAMPLE_BUDGET)
+        self.banded = False             # ``samples`` made ready for replay (``_ready_for_replay``)
         self.ends_with_sync = False
         self.cycles = 0
 
@@ -173,13 +175,8 @@ class FrameReplay:
             self._replay_instr0 = self.instructions
             self._replay_words0 = self.words_fetched
             self._trace = None
-            if cached.samples and all(isinstance(c, tuple) and not isinstance(c, SampleBlock)
-                                      for c in cached.samples):
-                # first replay: the frame's sample chunks (one per run) become time slices of a
-                # batch each, in band order for the tube's scatter (sampling.band_blocks)
-                whole = cached.samples[0] if len(cached.samples) == 1 else \
-                    tuple(np.concatenate(a) for a in zip(*cached.samples))
-                cached.samples = band_blocks(whole, self.crt, self.SAMPLE_BATCH)
+            if not cached.banded:
+                self._ready_for_replay(cached)
             self._queue_samples(cached.samples, self._replay_t0)
         else:
             self._replay = None
@@ -236,6 +233,11 @@ class FrameReplay:
         busy = self.busy_until_ns
         kept = []
         for chunk in self._pending:
+            if isinstance(chunk, PendingSlice):
+                chunk.i1 = chunk.cut(busy)
+                if len(chunk):
+                    kept.append(chunk)
+                continue
             if not isinstance(chunk, tuple):
                 # rows not yet sampled: those finished by now stay rows; one under way is sampled
                 done = chunk[:, 5] <= busy
@@ -248,14 +250,11 @@ class FrameReplay:
             keep = chunk[2] <= busy
             if keep.all():
                 kept.append(chunk)
-            elif isinstance(chunk, SampleBlock):
-                part = chunk.subset(keep, self.crt)
-                if part is not None:
-                    kept.append(part)
             elif keep.any():
                 kept.append(tuple(a[keep] for a in chunk))
         self._pending = kept
-        self._pending_samples = sum(len(c[0]) for c in kept if isinstance(c, tuple))
+        self._pending_samples = sum(len(c[0]) if isinstance(c, tuple) else len(c)
+                                    for c in kept if not isinstance(c, np.ndarray))
         self._replay = None
         self._trace = None      # a frame entered mid-way is not cacheable
 
@@ -291,11 +290,30 @@ class FrameReplay:
             self._traces.clear()
         self._traces[tr.entry] = tr
 
+    def _ready_for_replay(self, tr) -> None:
+        """First replay of a frame: its beam becomes samples all made (rows too, within the budget
+        of kept samples), in time slices of a batch each, in band order for the tube's scatter
+        (``sampling.band_slices``); a frame over the budget keeps its rows, sampled on each replay."""
+        tr.banded = True
+        chunks = tr.samples
+        if not chunks:
+            return
+        rows = [c for c in chunks if not isinstance(c, tuple)]
+        extra = sum(int(self._sample_counts(r)[0].sum()) for r in rows)
+        others = sum(t.kept_samples for t in self._traces.values() if t is not tr)
+        if rows and tr.kept_samples + extra + others > self.REPLAY_SAMPLE_BUDGET:
+            return
+        parts = [c if isinstance(c, tuple) else self._sample(c) for c in chunks]
+        whole = parts[0] if len(parts) == 1 else tuple(np.concatenate(a) for a in zip(*parts))
+        tr.samples = band_slices(whole, self.crt, self.SAMPLE_BATCH) if self.crt is not None else [whole]
+        tr.kept_samples += extra
+
     def _queue_samples(self, samples, t0: int) -> None:
         """Queue a recorded frame's samples (chunks, times relative to the frame) from ``t0``."""
         for chunk in samples or ():
-            if isinstance(chunk, SampleBlock):
-                self._append_pending(chunk.shifted(t0))
+            if isinstance(chunk, BandedSlice):
+                self._pending.append(PendingSlice(chunk, t0))
+                self._pending_samples += len(chunk)
             elif isinstance(chunk, tuple):
                 x, y, t, e, blink, colour, tag = chunk
                 self._append_pending((x, y, t + t0, e, blink, colour, tag))

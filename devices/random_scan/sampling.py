@@ -32,12 +32,13 @@ The sample budget (bounded by construction, whatever the display file holds)
   and ``MAX_TRACE``) until simulated time reaches them, and are sampled and deposited
   one batch at a time; each sample still decays from its own nanosecond.  Small
   batches are sampled at once, exactly as before.
-* A replayed frame's samples are kept as ``SampleBlock``s: time slices of at most
-  ``SAMPLE_BATCH`` samples, each ordered by band of screen rows (``band_blocks``), so
-  that the tube's scatter walks its memory in order instead of jumping about it.  The
-  order is stable, so the samples that land on one pixel still add up in time order and
-  the picture is the same to the last bit; the light pen, which follows the beam from
-  sample to sample, is handed them back in time order.
+* A replayed frame's samples are made once, at its first replay (rows too, within the
+  budget below), and kept as ``BandedSlice``s: time slices of at most ``SAMPLE_BATCH``
+  samples whose places on the tube are worked out once (``CRT.pixel_index``) and which
+  are handed to the tube ordered by band of screen rows, so that its scatter walks its
+  memory in order instead of jumping about it.  The order is stable, so the samples that
+  land on one pixel still add up in time order and the picture is the same to the last
+  bit; the light pen, which follows the beam from sample to sample, sees them in time order.
 * A recorded frame keeps its samples for replay only up to ``REPLAY_SAMPLE_BUDGET``;
   its rows are kept instead (sampled again on each replay, batch by batch), and a frame
   whose cached samples would pass the budget is not kept for replay at all.
@@ -65,81 +66,72 @@ SEGMENT_COLUMNS = ("x0", "y0", "x1", "y1", "t0", "t1", "kind", "intensity", "lin
 BAND_COUNT = 256                    # a replayed frame's samples are ordered by up to this many bands of rows
 
 
-class SampleBlock(tuple):
-    """Beam samples ``(x, y, t, e, blink, colour, tag)`` of one time slice, not in time order.
+class BandedSlice:
+    """One time slice (at most ``SAMPLE_BATCH`` samples) of a replayed frame's beam, made once.
 
-    ``t_min`` / ``t_max``: the slice's time range; ``rank``: each sample's position in time
-    order (int32), so that the slice can be put back in time order (``in_time_order``);
-    ``index`` / ``span``: where the tube puts the samples (``CRT.pixel_index``), when it has
-    worked that out and none is off the screen (else None)."""
+    ``samples``: ``(x, y, t, e, blink, colour, tag)`` in time order, times relative to the
+    frame; for the tube, ``index`` (``CRT.pixel_index``, None if the tube cannot say or a
+    sample is off the screen), ``t`` and ``e`` ordered stably by band of rows, ``pos`` the
+    time-order position of each of them, ``span`` their extremes (times relative)."""
 
-    t_min: int
-    t_max: int
-    rank: np.ndarray
-    index: np.ndarray | None
-    span: tuple | None
+    __slots__ = ("samples", "index", "t", "e", "pos", "span", "blinks")
 
-    @classmethod
-    def make(cls, arrays, rank, t_min: int, t_max: int, index=None, span=None) -> "SampleBlock":
-        block = cls(arrays)
-        block.rank, block.t_min, block.t_max = rank, int(t_min), int(t_max)
-        block.index, block.span = index, span
-        return block
+    def __init__(self, samples, crt, key):
+        self.samples = samples
+        t, e = samples[2], samples[3]
+        self.blinks = bool(samples[4].any())
+        self.index = self.t = self.e = self.pos = self.span = None
+        if not (hasattr(crt, "pixel_index") and not getattr(crt, "colour_planes", None)):
+            return
+        index, span = crt.pixel_index(samples[0], samples[1], e)
+        if len(index) and index.min() < 0:
+            return                      # some off the screen: deposited the ordinary way
+        order = np.argsort(key, kind="stable")      # a radix sort on bytes
+        self.index, self.t, self.e = index[order], t[order], e[order]
+        self.pos = order.astype(np.int32)
+        self.span = (int(t[0]), int(t[-1])) + span[2:]
 
-    def shifted(self, dt: int) -> "SampleBlock":
-        """The same samples ``dt`` ns later."""
-        x, y, t, e, blink, colour, tag = self
-        span = self.span
-        if span is not None:
-            span = (span[0] + dt, span[1] + dt) + span[2:]
-        return SampleBlock.make((x, y, t + dt, e, blink, colour, tag), self.rank, self.t_min + dt,
-                                self.t_max + dt, self.index, span)
-
-    def subset(self, sel: np.ndarray, crt=None) -> "SampleBlock | None":
-        """The samples where ``sel`` (a boolean mask) holds, in the same order; None if none."""
-        t = self[2][sel]
-        if not len(t):
-            return None
-        arrays = tuple(a[sel] for a in self[:2]) + (t,) + tuple(a[sel] for a in self[3:])
-        t_min, t_max = int(t.min()), int(t.max())
-        index = span = None
-        if self.index is not None and crt is not None:
-            index = self.index[sel]
-            span = crt.index_span(index, arrays[3], t_min, t_max)
-        return SampleBlock.make(arrays, self.rank[sel], t_min, t_max, index, span)
-
-    def in_time_order(self) -> tuple:
-        order = np.argsort(self.rank, kind="stable")
-        return tuple(a[order] for a in self)
+    def __len__(self) -> int:
+        return len(self.samples[2])
 
 
-def band_blocks(samples: tuple, crt, size: int = SAMPLE_BATCH) -> list:
-    """A frame's samples (time order) as ``SampleBlock``s of ``size``: each time slice ordered,
-    stably, by band of ``height / BAND_COUNT`` (at least 8) rows of the tube ``crt``, with
-    the places the tube puts them when it can say (``pixel_index``)."""
+class PendingSlice:
+    """A ``BandedSlice`` queued ``dt`` ns on: its samples ``i0 <= position < i1`` (time order)
+    are not deposited yet."""
+
+    __slots__ = ("band", "dt", "i0", "i1")
+
+    def __init__(self, band: BandedSlice, dt: int):
+        self.band, self.dt, self.i0, self.i1 = band, int(dt), 0, len(band)
+
+    def __len__(self) -> int:
+        return self.i1 - self.i0
+
+    def cut(self, t_ns: int) -> int:
+        """Time-order position after the last sample at or before ``t_ns`` (within i0..i1)."""
+        k = int(np.searchsorted(self.band.samples[2], t_ns - self.dt, side="right"))
+        return min(max(k, self.i0), self.i1)
+
+    def time_order(self, i0: int, i1: int) -> tuple:
+        """Samples i0..i1 in time order, times absolute."""
+        x, y, t, e, blink, colour, tag = (a[i0:i1] for a in self.band.samples)
+        return x, y, t + self.dt, e, blink, colour, tag
+
+
+def band_slices(samples: tuple, crt, size: int = SAMPLE_BATCH) -> list:
+    """A frame's samples (time order) as ``BandedSlice``s of ``size``, ordered for the tube
+    ``crt`` by band of ``height / BAND_COUNT`` (at least 8) rows; [samples] if they are not in
+    time order."""
     t = samples[2]
     if len(t) > 1 and (t[1:] < t[:-1]).any():
-        return [samples]                # not in time order: left as it is
+        return [samples]
     height = crt.height
     rows_per_band = max(8, -(-height // BAND_COUNT))
-    band = np.clip(samples[1], 0, height - 1)
-    band //= rows_per_band
+    band = np.multiply(samples[1], 1.0 / rows_per_band)       # (only a sort key: rounding is no matter)
+    np.clip(band, 0, 255, out=band)
     key = band.astype(np.uint8)
-    indexed = hasattr(crt, "pixel_index") and not getattr(crt, "colour_planes", None)
-    blocks = []
-    for k0 in range(0, len(t), size):
-        order = np.argsort(key[k0:k0 + size], kind="stable")     # a radix sort on bytes
-        part = tuple(a[k0:k0 + size][order] for a in samples)
-        t_min, t_max = t[k0], t[min(len(t), k0 + size) - 1]
-        index = span = None
-        if indexed:
-            index, span = crt.pixel_index(part[0], part[1], part[3])
-            if len(index) and index.min() < 0:
-                index = span = None     # some off the screen: deposited the ordinary way
-            else:
-                span = (int(t_min), int(t_max)) + span[2:]
-        blocks.append(SampleBlock.make(part, order.astype(np.int32), t_min, t_max, index, span))
-    return blocks
+    return [BandedSlice(tuple(a[k0:k0 + size] for a in samples), crt, key[k0:k0 + size])
+            for k0 in range(0, len(t), size)]
 
 
 class VectorSink(Protocol):
@@ -291,25 +283,20 @@ class BeamOutput:
         pending = self._pending
         while pending and room > 0:
             chunk = pending[0]
-            if isinstance(chunk, SampleBlock):
-                # a time slice in band order: whole if time has passed it, else the part reached
-                if chunk.t_min > t_ns:
+            if isinstance(chunk, PendingSlice):
+                # a replayed frame's slice: the part time has reached, as a batch of its own
+                if parts:
                     break
-                if chunk.t_max <= t_ns:
-                    if len(chunk[2]) > room and parts:
-                        break
-                    parts.append(chunk)
+                k = chunk.cut(t_ns)
+                if k == chunk.i0:
+                    break
+                batch = (chunk, chunk.i0, k)
+                self._pending_samples -= k - chunk.i0
+                if k == chunk.i1:
                     pending.pop(0)
-                    room -= len(chunk[2])
-                    continue
-                reached = chunk[2] <= t_ns
-                taken = chunk.subset(reached, self.crt)
-                if taken is not None:
-                    if len(taken[2]) > room and parts:
-                        break
-                    parts.append(taken)
-                    pending[0] = chunk.subset(~reached, self.crt)
-                break
+                else:
+                    chunk.i0 = k
+                return batch
             if not isinstance(chunk, tuple):
                 # rows waiting: sample those time has reached, a batch's worth at a time
                 if chunk[0, 4] > t_ns:
@@ -344,9 +331,6 @@ class BeamOutput:
             return None
         n = sum(len(p[2]) for p in parts)
         self._pending_samples -= n
-        if self.light_pen is not None:
-            # the pen follows the beam from sample to sample: it needs them in time order
-            parts = [p.in_time_order() if isinstance(p, SampleBlock) else p for p in parts]
         if len(parts) == 1:
             return parts[0]
         return tuple(np.concatenate(a) for a in zip(*parts))
@@ -361,6 +345,9 @@ class BeamOutput:
             batch = self._next_batch(t_ns)
             if batch is None:
                 return
+            if len(batch) == 3:
+                self._deposit_slice(*batch)
+                continue
             x, y, t, e, blink, colour, tag = batch
             if not len(t):
                 continue
@@ -373,10 +360,42 @@ class BeamOutput:
                 self._sense_pen(x, y, t, energy, tag)
             if getattr(self.crt, "colour_planes", None):
                 self.crt.deposit(x, y, t, energy, colour=colour)
-            elif isinstance(batch, SampleBlock) and batch.index is not None and energy is e:
-                self.crt.deposit_indexed(batch.index, t, energy, batch.span)     # places known
             else:
                 self.crt.deposit(x, y, t, energy)
+
+    def _deposit_slice(self, chunk: "PendingSlice", i0: int, i1: int) -> None:
+        """Deposit samples i0..i1 (time order) of a replayed frame's slice: in band order, with
+        their places on the tube known, unless something needs them in time order."""
+        band = chunk.band
+        colour_planes = getattr(self.crt, "colour_planes", None)
+        if band.index is None or band.blinks or colour_planes or self.light_pen is not None:
+            s = chunk.time_order(i0, i1)
+            x, y, t, e, blink, colour, tag = s
+            energy = e
+            if band.blinks:
+                p = self.timing.blink_period_ns
+                off = blink & ((t % p) >= p // 2)
+                energy = np.where(off, np.float32(0), energy)
+            if self.light_pen is not None:
+                self._sense_pen(x, y, t, energy, tag)       # the pen follows the beam in time order
+            if band.index is None or band.blinks or colour_planes:
+                if colour_planes:
+                    self.crt.deposit(x, y, t, energy, colour=colour)
+                else:
+                    self.crt.deposit(x, y, t, energy)
+                return
+        dt = chunk.dt
+        if i0 == 0 and i1 == len(band):
+            index, t, e, span = band.index, band.t, band.e, band.span
+        else:
+            sel = band.pos >= i0 if i0 else None
+            below = band.pos < i1
+            sel = below if sel is None else (sel & below)
+            index, t, e = band.index[sel], band.t[sel], band.e[sel]
+            times = band.samples[2]
+            span = self.crt.index_span(index, e, int(times[i0]), int(times[i1 - 1]))
+        span = (span[0] + dt, span[1] + dt) + span[2:]
+        self.crt.deposit_indexed(index, t, e, span, t_offset=dt)
 
     def _sample_counts(self, segs: np.ndarray):
         """Per motion: the samples it makes inside the clip box, the index of its first, and its
