@@ -112,7 +112,7 @@ MIN_SPOT_SIGMA_PX = 0.25         # a narrower spot lights a single pixel
 FLUSH_BELOW_LN = -80.0           # stored weights under e^-80 are flushed to zero (see above)
 TONE_LUT_SIZE = 65536            # steps of the tone-curve lookup table
 STRIP_PIXELS = 1 << 16           # read-out works in strips of about this many pixels
-DEPOSIT_CHUNK = 1 << 15          # samples deposited at once: their work buffers (~40 B each) stay in cache
+DEPOSIT_CHUNK = 1 << 16          # samples deposited at once: their work buffers (~40 B each) stay in cache
 TONE_TOP_VALUE = 16.0            # perceived values above this are shown as this (16x overexposed)
 
 _LN_FLT_MIN = math.log(float(np.finfo(np.float32).tiny))     # -87.3: float32's smallest normal
