@@ -70,6 +70,9 @@ __all__ = [
     "StorageTube",
 ]
 
+# tubes up to this many pixels keep _group_pixels' scratch table from the start (4 bytes a pixel)
+STAMP_AHEAD_PIXELS = 1 << 22
+
 # Z-axis (beam) modes of the writing gun.
 MODE_STORE = 0          # normal z-axis: focused, full current, stores
 MODE_WRITE_THROUGH = 1  # 4014 write-thru: reduced current, visible but below threshold
@@ -218,18 +221,26 @@ class StorageTube:
         self.vectors_stored = 0
         self.vectors_not_stored = 0
 
-        self._stored = np.zeros((height, width), dtype=bool)
+        # (the tube's memory is written here, once, so that the first picture does not pay for
+        # the operating system handing out its pages)
+        self._stored = np.empty((height, width), dtype=bool)
+        self._stored.fill(False)
         self._stored_flat = self._stored.reshape(-1)
+        self._blank = True              # nothing stored since the last erase or clear
         self._bg_rgb = self._rgb_of(self.background_level)
         self._stored_rgb = self._rgb_of(self.stored_level)
         self._rgb = np.empty((height, width, 3), dtype=np.uint8)
-        self._rgb[...] = self._bg_rgb
+        self._fill_rgb(self._bg_rgb)
         self._rgb_flat = self._rgb.reshape(-1, 3)
         self._dirty: list[np.ndarray] = []      # flat pixels stored since the last image()
         self._dirty_count = 0
         self._full_dirty = True
         self._last_out = None
         self._last_u = np.zeros(0, dtype=np.int64)
+        self._stamp = None              # scratch table of _group_pixels (made when first needed)
+        if width * height <= STAMP_AHEAD_PIXELS:
+            self._stamp = np.zeros(width * height, dtype=np.int32)
+            self._stamp.fill(0)
         levels = np.arange(256, dtype=np.float32) / np.float32(255.0)
         self._lut = [np.clip(np.rint(255.0 * levels * P1_RGB[c]), 0, 255).astype(np.uint8)
                      for c in range(3)]
@@ -247,6 +258,11 @@ class StorageTube:
                                                                    self.write_through_level)))
 
     # ------------------------------------------------------------------ helpers
+    def _fill_rgb(self, rgb) -> None:
+        """The whole maintained picture one colour (a row, then rows copied: no 3-element loop)."""
+        self._rgb[0] = rgb
+        self._rgb[1:] = self._rgb[0]
+
     @staticmethod
     def _rgb_of(level: float) -> np.ndarray:
         return np.clip(np.rint(255.0 * level * P1_RGB), 0, 255).astype(np.uint8)
@@ -354,25 +370,42 @@ class StorageTube:
         # where the beam stands, is swept over one spot width in its dwell time.
         sweep_cm = np.where(length_cm > 0, length_cm, spot_cm)
         speed_cm_per_ms = sweep_cm / np.maximum(dur_ns, 1.0) * _NS_PER_MS
-        current = np.choose(modes, [self._current[0], self._current[1], self._current[2]])
-        widthf = np.choose(modes, [self._width_factor[0], self._width_factor[1], self._width_factor[2]])
-        eff_speed = speed_cm_per_ms * widthf / current
+        one_mode = int(modes[0]) if (modes == modes[0]).all() else None
+        if one_mode is not None:        # (the same products as with per-vector arrays)
+            eff_speed = speed_cm_per_ms * self._width_factor[one_mode] / self._current[one_mode]
+        else:
+            current = np.choose(modes, [self._current[0], self._current[1], self._current[2]])
+            widthf = np.choose(modes, [self._width_factor[0], self._width_factor[1], self._width_factor[2]])
+            eff_speed = speed_cm_per_ms * widthf / current
         stores = eff_speed <= self.max_stored_writing_speed_cm_per_ms
 
-        # Sample every vector at <= sample_step_px (vectorised over all vectors).
+        # Sample every vector at <= sample_step_px (vectorised over all vectors): sample k of a
+        # vector of nsamp is at k / (nsamp - 1) of its length and of its time.
         nsamp = np.maximum(1, np.ceil(length_px / self.sample_step_px).astype(np.int64) + 1)
         total = int(nsamp.sum())
         vec = np.repeat(np.arange(n), nsamp)
-        first = np.cumsum(nsamp) - nsamp
-        k = np.arange(total, dtype=np.int64) - first[vec]
-        denom = np.maximum(nsamp - 1, 1)[vec]
-        frac = k / denom
-        sx = x0[vec] + dx[vec] * frac
-        sy = y0[vec] + dy[vec] * frac
-        st = ts[vec] + np.rint((te - ts)[vec] * frac).astype(np.int64)
+        if total == 2 * n and (nsamp == 2).all():
+            # every vector is shorter than a sample step: its two ends (the common case of a
+            # plotted curve of many tiny vectors), without the per-sample bookkeeping
+            frac = np.zeros(total)
+            frac[1::2] = 1.0
+        else:
+            first = np.cumsum(nsamp) - nsamp
+            k = np.arange(total, dtype=np.int64) - np.repeat(first, nsamp)
+            frac = k / np.repeat(np.maximum(nsamp - 1, 1), nsamp)
+        sx = np.repeat(dx, nsamp)
+        sx *= frac
+        sx += np.repeat(x0, nsamp)
+        sy = np.repeat(dy, nsamp)
+        sy *= frac
+        sy += np.repeat(y0, nsamp)
+        st = np.repeat((te - ts).astype(np.float64), nsamp)
+        st *= frac
+        st = np.rint(st, out=st).astype(np.int64)
+        st += np.repeat(ts, nsamp)
 
-        alive = st >= self.erase_end_ns
-        if not alive.all():
+        if int(st.min()) < self.erase_end_ns:
+            alive = st >= self.erase_end_ns
             self.samples_lost += int((~alive).sum())
             vec, sx, sy, st = vec[alive], sx[alive], sy[alive], st[alive]
             # A vector none of whose samples survived did not store.
@@ -380,45 +413,85 @@ class StorageTube:
             survived[vec] = True
             stores &= survived
 
-        col = np.floor(sx).astype(np.int64)
-        row = np.floor(sy).astype(np.int64)
-        smode = modes[vec]
-        sstore = stores[vec]
+        col = np.floor(sx, out=sx).astype(np.int64)
+        row = np.floor(sy, out=sy).astype(np.int64)
+        all_store = bool(stores.all())
+        sstore = None if all_store else stores[vec]
+        smode = None if one_mode is not None else modes[vec]
 
-        # Stored traces: set the mesh, update the maintained picture.
+        def select(m, stored):
+            """Samples of mode m that stored (or did not): a mask, True (all) or None (none)."""
+            if one_mode is not None and m != one_mode:
+                return None
+            if all_store:
+                sel = True if stored else None
+            else:
+                sel = sstore if stored else ~sstore
+            if one_mode is None:
+                sel = (smode == m) if sel is True else (None if sel is None else sel & (smode == m))
+            if sel is None or sel is True:
+                return sel
+            return sel if sel.any() else None
+
+        # Stored traces: set the mesh, update the maintained picture (each newly stored pixel once).
         for m in (MODE_STORE, MODE_WRITE_THROUGH, MODE_DEFOCUSED):
-            sel = sstore & (smode == m)
-            if not sel.any():
+            sel = select(m, True)
+            if sel is None:
                 continue
-            flat = self._stencil(row[sel], col[sel], m)
-            self._stored_flat[flat] = True
-            self._rgb_flat[flat] = self._stored_rgb
-            self._mark_dirty(flat)
+            flat = self._stencil(row, col, m) if sel is True else self._stencil(row[sel], col[sel], m)
+            flat = flat[~self._stored_flat[flat]]       # pixels stored already stay as they are
+            if flat.size:
+                self._stored_flat[flat] = True
+                self._blank = False
+                at = flat * 3
+                rgb = self._rgb.reshape(-1)
+                for c in range(3):                      # one byte plane at a time
+                    rgb[at + c] = self._stored_rgb[c]
+                self._mark_dirty(flat)
 
         # Transient light: write-through / non-stored traces with their spot, and
         # the glare of the writing beam on stored traces (centre pixel only).
         parts_f, parts_t, parts_l = [], [], []
         for m in (MODE_STORE, MODE_WRITE_THROUGH, MODE_DEFOCUSED):
-            sel = (smode == m) & ~sstore
-            if sel.any():
-                flat, reps = self._stencil(row[sel], col[sel], m, with_reps=True)
+            sel = select(m, False)
+            if sel is not None:
+                r, c, t = (row, col, st) if sel is True else (row[sel], col[sel], st[sel])
+                flat, reps = self._stencil(r, c, m, with_reps=True)
                 parts_f.append(flat)
-                parts_t.append(np.repeat(st[sel], reps))
+                parts_t.append(t if reps is None else np.repeat(t, reps))
                 parts_l.append(np.full(flat.size, self._level[m], np.float32))
         glare = self.writing_beam_level - self.stored_level
-        if glare > 0 and sstore.any():
-            inside = sstore & (row >= 0) & (row < self.height) & (col >= 0) & (col < self.width)
-            parts_f.append(row[inside] * self.width + col[inside])
-            parts_t.append(st[inside])
-            parts_l.append(np.full(int(inside.sum()), glare, np.float32))
+        if glare > 0 and (all_store or sstore.any()):
+            if all_store:
+                r, c, t = row, col, st
+            else:
+                r, c, t = row[sstore], col[sstore], st[sstore]
+            inside = self._inside(r, c)
+            if inside is None:
+                parts_f.append(r * self.width + c)
+                parts_t.append(t)
+            else:
+                parts_f.append(r[inside] * self.width + c[inside])
+                parts_t.append(t[inside])
+            parts_l.append(np.full(parts_f[-1].size, glare, np.float32))
         if parts_f:
-            self._add_transient(np.concatenate(parts_f), np.concatenate(parts_t),
-                                np.concatenate(parts_l))
+            if len(parts_f) == 1:
+                self._add_transient(parts_f[0], parts_t[0], parts_l[0])
+            else:
+                self._add_transient(np.concatenate(parts_f), np.concatenate(parts_t),
+                                    np.concatenate(parts_l))
 
         ns = int(stores.sum())
         self.vectors_stored += ns
         self.vectors_not_stored += n - ns
         return stores
+
+    def _inside(self, r, c):
+        """Mask of the pixels (r, c) on the screen; None when all are."""
+        if (r.size == 0 or (int(r.min()) >= 0 and int(r.max()) < self.height
+                            and int(c.min()) >= 0 and int(c.max()) < self.width)):
+            return None
+        return (r >= 0) & (r < self.height) & (c >= 0) & (c < self.width)
 
     def _mark_dirty(self, flat) -> None:
         if self._full_dirty:
@@ -439,8 +512,12 @@ class StorageTube:
             r = (row[:, None] + dr[None, :]).reshape(-1)
             c = (col[:, None] + dc[None, :]).reshape(-1)
             reps = dr.size
-        inside = (r >= 0) & (r < self.height) & (c >= 0) & (c < self.width)
+        inside = self._inside(r, c)
         flat = r * self.width + c
+        if inside is None:
+            if with_reps:
+                return flat, (None if reps == 1 else np.full(row.size, reps, dtype=np.int64))
+            return flat
         if with_reps:
             # keep per-sample bookkeeping aligned: times are repeated per offset
             if reps == 1:
@@ -466,10 +543,30 @@ class StorageTube:
             old_a = old_a * np.float32(math.exp((self._tr_ref_ns - ref) / self.tau_ns))
         idx = np.concatenate([self._tr_u, flat.astype(np.int64, copy=False)])
         w = np.concatenate([old_a, light])
-        u, inv = np.unique(idx, return_inverse=True)
+        u, inv = self._group_pixels(idx)
         self._tr_u = u
+        # (each pixel's light summed in the order of the samples, as np.unique's grouping would)
         self._tr_a = np.bincount(inv, weights=w, minlength=u.size).astype(np.float32)
         self._tr_ref_ns = ref
+
+    def _group_pixels(self, idx):
+        """``np.unique(idx, return_inverse=True)`` for pixel indices, sorting only the distinct
+        pixels (a plotted curve lights the same few pixels again and again)."""
+        m = idx.size
+        if m < 1024:
+            return np.unique(idx, return_inverse=True)
+        stamp = self._stamp
+        if stamp is None:
+            stamp = self._stamp = np.empty(self.width * self.height, dtype=np.int32)
+        pos = np.arange(m, dtype=np.int32)
+        stamp[idx] = pos                    # (whichever occurrence is written last)
+        owner = stamp[idx]                  # one occurrence of each pixel stands for all of them
+        first = np.flatnonzero(owner == pos)
+        order = np.argsort(idx[first])
+        u = idx[first[order]]
+        rank = np.empty(m, dtype=np.int64)
+        rank[first[order]] = np.arange(u.size)
+        return u, rank[owner]
 
     # ------------------------------------------------------------------ erase
     def erase(self, t_ns: int) -> int:
@@ -486,8 +583,10 @@ class StorageTube:
         self.erase_start_ns = t
         self.erase_end_ns = t + self.erase_ns
         self.erase_count += 1
-        self._stored[...] = False
-        self._rgb[...] = self._bg_rgb
+        if not self._blank:
+            self._stored.fill(False)
+            self._fill_rgb(self._bg_rgb)
+            self._blank = True
         self._full_dirty = True
         self._dirty = []
         return self.erase_end_ns
@@ -579,8 +678,9 @@ class StorageTube:
 
     def clear(self) -> None:
         """Power-on state: nothing stored, no light, no erase running (keeps time)."""
-        self._stored[...] = False
-        self._rgb[...] = self._bg_rgb
+        self._stored.fill(False)
+        self._fill_rgb(self._bg_rgb)
+        self._blank = True
         self._tr_u = self._tr_u[:0]
         self._tr_a = self._tr_a[:0]
         self.erase_start_ns = None
