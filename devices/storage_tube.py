@@ -391,18 +391,18 @@ class StorageTube:
             frac[1::2] = 1.0
         else:
             first = np.cumsum(nsamp) - nsamp
-            k = np.arange(total, dtype=np.int64) - np.repeat(first, nsamp)
-            frac = k / np.repeat(np.maximum(nsamp - 1, 1), nsamp)
-        sx = np.repeat(dx, nsamp)
+            k = np.arange(total, dtype=np.int64) - first.take(vec)
+            frac = k / np.maximum(nsamp - 1, 1).take(vec)
+        sx = dx.take(vec)
         sx *= frac
-        sx += np.repeat(x0, nsamp)
-        sy = np.repeat(dy, nsamp)
+        sx += x0.take(vec)
+        sy = dy.take(vec)
         sy *= frac
-        sy += np.repeat(y0, nsamp)
-        st = np.repeat((te - ts).astype(np.float64), nsamp)
+        sy += y0.take(vec)
+        st = dur_ns.take(vec)
         st *= frac
         st = np.rint(st, out=st).astype(np.int64)
-        st += np.repeat(ts, nsamp)
+        st += ts.take(vec)
 
         if int(st.min()) < self.erase_end_ns:
             alive = st >= self.erase_end_ns
