@@ -51,6 +51,7 @@ from collections import deque
 from pathlib import Path
 
 os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
+import numpy as np  # noqa: E402
 import pygame  # noqa: E402  (the one module that imports pygame)
 
 from devices.phosphor import PHOSPHORS  # noqa: E402,F401  (the phosphors the P key cycles through)
@@ -123,6 +124,41 @@ def display_available() -> bool:
             pygame.display.quit()
 
 
+def changed_boxes(new: np.ndarray, old: np.ndarray, tile: int = 32, most: int = 64) -> list:
+    """Boxes ``(x0, y0, x1, y1)`` (pixels, end exclusive) covering every pixel where the images
+    ``new`` and ``old`` (H x W x 3) differ: tiles of ``tile`` pixels, joined along each row of
+    tiles; [] when they are the same, one box round everything when more than ``most``."""
+    h, w = new.shape[:2]
+    rb, cb = -(-h // tile), -(-w // tile)
+    if w % tile == 0 and (tile * 3) % 8 == 0 and new.flags.c_contiguous and old.flags.c_contiguous:
+        # eight bytes compared at once; a tile's row is a whole number of words
+        a, b = new.reshape(h, -1).view(np.uint64), old.reshape(h, -1).view(np.uint64)
+        d = np.not_equal(a, b).view(np.uint8)
+        cell = d.reshape(h, cb, tile * 3 // 8).max(axis=2)
+    else:
+        d = np.not_equal(new, old).view(np.uint8).reshape(h, w * 3)
+        if w % tile:
+            d = np.concatenate((d, np.zeros((h, (cb * tile - w) * 3), np.uint8)), axis=1)
+        cell = d.reshape(h, cb, tile * 3).max(axis=2)
+    if h % tile:
+        cell = np.concatenate((cell, np.zeros((rb * tile - h, cb), np.uint8)))
+    hit = cell.reshape(rb, tile, cb).max(axis=1).astype(bool)
+    if not hit.any():
+        return []
+    boxes = []
+    for r in np.flatnonzero(hit.any(axis=1)).tolist():
+        cols = np.flatnonzero(hit[r])
+        breaks = np.flatnonzero(np.diff(cols) > 1)
+        starts = np.concatenate(([cols[0]], cols[breaks + 1]))
+        ends = np.concatenate((cols[breaks], [cols[-1]]))
+        for c0, c1 in zip(starts.tolist(), ends.tolist()):
+            boxes.append((c0 * tile, r * tile, min(w, (c1 + 1) * tile), min(h, (r + 1) * tile)))
+    if len(boxes) > most:
+        return [(min(b[0] for b in boxes), min(b[1] for b in boxes),
+                 max(b[2] for b in boxes), max(b[3] for b in boxes))]
+    return boxes
+
+
 class Window:
     """A pygame window showing one or more machines (see the module docstring for keys).
 
@@ -191,6 +227,7 @@ class Window:
         self.line_h = self.font.get_linesize()
         self._text_cache: dict = {}
         self._tiles: list[tuple[int, pygame.Rect]] = []
+        self._shown: dict = {}          # what is on the window now (tubes, panel lines, status)
         self._fps_t = deque(maxlen=60)
         self._last_wall = None
 
@@ -439,34 +476,34 @@ class Window:
         return tube_area, pygame.Rect(w - panel_w, 0, panel_w, h - status_h), pygame.Rect(0, h - status_h, w, status_h)
 
     def draw(self) -> list | None:
-        """Draw the window; returns the rectangles that changed (None: all of it)."""
+        """Draw the window; returns the rectangles that changed (None: all of it).
+
+        The whole window is redrawn when its layout changes (or help is up); otherwise only
+        what changed since the last frame: the tiles of a tube image whose pixels differ from
+        those shown, the panel lines whose text changed, the status line when it changed.
+        """
         surf = self.surface
         tube_area, panel, status = self.layout_rects()
-        # the whole window is redrawn when its layout changes; otherwise only the tubes (and the
-        # backgrounds round them), the panels and the status line, which change every frame
         layout = (surf.get_size(), self.layout, self.focus, self._panels_on(), self.show_help, len(self.views))
         full = layout != getattr(self, "_last_layout", None) or self.show_help
         self._last_layout = layout
         if full:
             surf.fill(BG)
-        else:
-            # each tube is blitted whole where it was last frame; its overlays (beam marker, pen
-            # crosshair, labels) stay within a margin round it, which is cleared first
-            spots = [rect.inflate(24, 24).clip(tube_area) for _, rect in self._tiles]
-            for spot in spots:
-                surf.fill(BG, spot)
-        self._draw_tubes(tube_area)
+            self._shown = {}             # nothing drawn before is known to be on the window now
+        changed = self._draw_tubes(tube_area, full)
         if self._panels_on():
-            self._draw_panels(panel)
-        self._draw_status(status)
+            changed += self._draw_panels(panel)
+        changed += self._draw_status(status)
         if self.show_help:
             self._draw_help()
         if full:
             return None
-        return [rect.inflate(24, 24).clip(tube_area) for _, rect in self._tiles] + spots + [panel, status]
+        return changed
 
-    def _draw_tubes(self, area: pygame.Rect) -> None:
+    def _draw_tubes(self, area: pygame.Rect, full: bool = True) -> list:
+        """Draw each shown tube; returns the rectangles of the window that changed."""
         self._tiles = []
+        changed = []
         if self.layout == "tabs" or len(self.views) == 1:
             shown = [self.focus]
             if len(self.views) > 1:
@@ -493,18 +530,53 @@ class Window:
             scale = min((cell.w - 8) / iw, (cell.h - 8) / ih)
             tw, th = max(1, int(iw * scale)), max(1, int(ih * scale))
             rect = pygame.Rect(cell.x + (cell.w - tw) // 2, cell.y + (cell.h - th) // 2, tw, th)
-            src = pygame.image.frombuffer(img, (iw, ih), "RGB")
-            if (tw, th) == (iw, ih):
-                self.surface.blit(src, rect.topleft)
-            else:
-                smooth = self.smooth_scaling and not self.over_budget
-                scale_fn = pygame.transform.smoothscale if smooth else pygame.transform.scale
-                self.surface.blit(scale_fn(src, (tw, th)), rect.topleft)
+            smooth = self.smooth_scaling and not self.over_budget
+            overlays = len(self.views) > 1 or self._has_overlays(v)
+            key = ("tube", i)
+            last = self._shown.get(key)
             self._tiles.append((i, rect))
+            if (last is not None and not overlays and not last["overlays"] and last["rect"] == rect
+                    and last["smooth"] == smooth and last["image"].shape == img.shape):
+                boxes = changed_boxes(img, last["image"])
+                if boxes:
+                    scaled = self._scaled(img, (tw, th), smooth)
+                    for x0, y0, x1, y1 in boxes:
+                        part = pygame.Rect(math.floor(x0 * tw / iw) - 2, math.floor(y0 * th / ih) - 2, 0, 0)
+                        part.width = math.ceil(x1 * tw / iw) + 2 - part.x
+                        part.height = math.ceil(y1 * th / ih) + 2 - part.y
+                        part = part.clip(pygame.Rect(0, 0, tw, th))
+                        self.surface.blit(scaled, (rect.x + part.x, rect.y + part.y), area=part)
+                        changed.append(part.move(rect.x, rect.y))
+                    np.copyto(last["image"], img)
+                continue
+            # the whole tube: its margin (where overlays and labels were) cleared first
+            spot = rect.inflate(24, 24).clip(area)
+            if not full:
+                self.surface.fill(BG, spot)
+                if last is not None:
+                    changed.append(last["rect"].inflate(24, 24).clip(area))
+            self.surface.blit(self._scaled(img, (tw, th), smooth), rect.topleft)
             if len(self.views) > 1:
                 pygame.draw.rect(self.surface, FOCUS if i == self.focus else PANEL_BG, rect.inflate(4, 4), 1)
                 self.surface.blit(self._text(v.name, FOCUS if i == self.focus else DIM), (rect.x + 4, rect.y + 2))
             self._draw_overlays(i, v, rect)
+            changed.append(spot)
+            self._shown[key] = {"rect": rect, "overlays": overlays, "smooth": smooth, "image": img.copy()}
+        return changed
+
+    @staticmethod
+    def _scaled(img: np.ndarray, size, smooth: bool):
+        """The tube image as a surface of ``size`` (the image itself when no scaling is needed)."""
+        ih, iw = img.shape[:2]
+        src = pygame.image.frombuffer(img, (iw, ih), "RGB")
+        if size == (iw, ih):
+            return src
+        return (pygame.transform.smoothscale if smooth else pygame.transform.scale)(src, size)
+
+    def _has_overlays(self, v: View) -> bool:
+        """Whether ``_draw_overlays`` draws anything over this view's tube (then the tube is
+        redrawn whole each frame: what an overlay covered last frame must come back)."""
+        return bool(v.slow_motion or v.pen is not None or v.recording)
 
     def _draw_overlays(self, i: int, v: View, rect: pygame.Rect) -> None:
         surf = self.surface
@@ -527,30 +599,64 @@ class Window:
         if v.recording:
             pygame.draw.circle(surf, (230, 40, 40), (rect.right - 12, rect.y + 12), 6)
 
-    def _draw_panels(self, panel: pygame.Rect) -> None:
+    def _draw_panels(self, panel: pygame.Rect) -> list:
+        """Draw the panel column; returns the rectangles that changed (only the lines whose
+        text or highlight changed since the last frame, unless the panel moved)."""
         surf = self.surface
-        pygame.draw.rect(surf, PANEL_BG, panel)
+        lines = self._panel_lines(panel)
+        last = self._shown.get("panel")
+        lh = self.line_h
         surf.set_clip(panel)
         try:
-            self._draw_panel_text(panel)
+            if last is None or last[0] != panel:
+                pygame.draw.rect(surf, PANEL_BG, panel)
+                for y, line in lines.items():
+                    self._draw_panel_line(panel, y, line)
+                self._shown["panel"] = (panel, lines)
+                return [panel]
+            old = last[1]
+            changed = []
+            for y in sorted(set(old) | set(lines)):
+                line = lines.get(y)
+                if old.get(y) == line:
+                    continue
+                strip = pygame.Rect(panel.x, y, panel.w, lh).clip(panel)
+                pygame.draw.rect(surf, PANEL_BG, strip)
+                if line is not None:
+                    self._draw_panel_line(panel, y, line)
+                changed.append(strip)
+            self._shown["panel"] = (panel, lines)
+            return changed
         finally:
             surf.set_clip(None)
 
-    def _draw_panel_text(self, panel: pygame.Rect) -> None:
-        surf = self.surface
+    def _draw_panel_line(self, panel: pygame.Rect, y: int, line) -> None:
+        bar, texts = line
+        if bar is not None:
+            pygame.draw.rect(self.surface, bar, (panel.x + 2, y, panel.w - 4, self.line_h))
+        for x, text, colour in texts:
+            self.surface.blit(self._text(text, colour), (x, y))
+
+    def _panel_lines(self, panel: pygame.Rect) -> dict:
+        """What the panels show: ``{y: (highlight colour or None, ((x, text, colour), ...))}``."""
+        lines = {}
+
+        def put(y, text, colour, bar=None):
+            lines[y] = (bar, ((x, text, colour),))
+
         v = self.view
         x, y = panel.x + 8, panel.y + 6
         lh = self.line_h
         bottom = panel.bottom - 4
         if self.show_registers:
             for line, colour in self._register_lines(v):
-                surf.blit(self._text(line, colour), (x, y))
+                put(y, line, colour)
                 y += lh
             y += lh // 2
         if self.show_segments:
-            surf.blit(self._text("SEGMENT TABLE", ACCENT), (x, y))
+            put(y, "SEGMENT TABLE", ACCENT)
             y += lh
-            surf.blit(self._text("name  start  size vis hi  pri det", DIM), (x, y))
+            put(y, "name  start  size vis hi  pri det", DIM)
             y += lh
             store = v.machine.display_file
             pc = v.machine.program_counter
@@ -561,19 +667,17 @@ class Window:
                 inside = s.start <= pc < s.end
                 line = (f"{s.name:>4} {s.start:>6} {s.size:>5}  {'y' if s.visible else '-'}  "
                         f"{'y' if s.highlighted else '-'} {s.priority:>5.2f}  {'y' if s.detectable else '-'}")
-                if inside:
-                    pygame.draw.rect(surf, PC_BG, (panel.x + 2, y, panel.w - 4, lh))
-                surf.blit(self._text(line, FG), (x, y))
+                put(y, line, FG, PC_BG if inside else None)
                 y += lh
             if len(rows) > room:
-                surf.blit(self._text(f"  ... {len(rows) - room} more", DIM), (x, y))
+                put(y, f"  ... {len(rows) - room} more", DIM)
                 y += lh
             if not rows:
-                surf.blit(self._text("  (no segments)", DIM), (x, y))
+                put(y, "  (no segments)", DIM)
                 y += lh
             y += lh // 2
         if self.show_listing:
-            surf.blit(self._text("DISPLAY FILE", ACCENT), (x, y))
+            put(y, "DISPLAY FILE", ACCENT)
             y += lh
             n = max(1, (bottom - y) // lh)
             before = min(n // 3, 8)
@@ -581,13 +685,12 @@ class Window:
                 if y + lh > bottom:
                     break
                 if label is not None and not is_pc and y + 2 * lh <= bottom:
-                    surf.blit(self._text(f"; {label}", DIM), (x, y))
+                    put(y, f"; {label}", DIM)
                     y += lh
-                if is_pc:
-                    pygame.draw.rect(surf, PC_BG, (panel.x + 2, y, panel.w - 4, lh))
-                colour = ACCENT if is_pc else FG
-                surf.blit(self._text(f"{'>' if is_pc else ' '}{addr:05d}  {text}", colour), (x, y))
+                put(y, f"{'>' if is_pc else ' '}{addr:05d}  {text}", ACCENT if is_pc else FG,
+                    PC_BG if is_pc else None)
                 y += lh
+        return lines
 
     def _register_lines(self, v: View):
         m = v.machine
@@ -599,7 +702,7 @@ class Window:
         pen = "-" if v.pen is None else f"{v.pen[0]:.0f}, {v.pen[1]:.0f}{' (pressed)' if v.pen_pressed else ''}"
         yield (f"light pen {pen}", FG)
 
-    def _draw_status(self, rect: pygame.Rect) -> None:
+    def _draw_status(self, rect: pygame.Rect) -> list:
         v = self.view
         m = v.machine
         measured = v.measured_speed()
@@ -610,8 +713,13 @@ class Window:
         if v.recording:
             parts.append(f"REC {v.recorded}/{v.record_limit}")
         parts.append("H: help")
+        text = "   ".join(parts)
+        if self._shown.get("status") == (rect, text):
+            return []
+        self._shown["status"] = (rect, text)
         pygame.draw.rect(self.surface, PANEL_BG, rect)
-        self.surface.blit(self._text("   ".join(parts), FG), (rect.x + 8, rect.y + 3))
+        self.surface.blit(self._text(text, FG), (rect.x + 8, rect.y + 3))
+        return [rect]
 
     def _draw_help(self) -> None:
         w, h = self.surface.get_size()
