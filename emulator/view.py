@@ -207,6 +207,11 @@ class View:
         self.machine.set_pen(None)
 
     # ------------------------------------------------------------ pictures
+    @property
+    def screen_key(self):
+        """What ``screen`` was last computed for: (simulated ns, phosphor)."""
+        return self._screen_key
+
     def screen(self):
         """The tube image now (``machine.screen``), computed once per simulated instant."""
         m = self.machine

@@ -46,6 +46,7 @@ from __future__ import annotations
 import math
 import os
 import sys
+import threading
 import time
 from collections import deque
 from pathlib import Path
@@ -159,6 +160,37 @@ def changed_boxes(new: np.ndarray, old: np.ndarray, tile: int = 32, most: int = 
     return boxes
 
 
+class _Ahead:
+    """The next frame's simulated time (and the tube images it shows) computed in a thread while
+    the window presents this one: the X server takes its time to show a frame, and pygame lets
+    go of the interpreter meanwhile.  ``result`` waits for it: nothing else runs the machines
+    concurrently, and the next frame's keys act on the frame after it (one frame later than a
+    window that does not present ahead; a headless window does not)."""
+
+    def __init__(self, window: "Window", wall_dt_s: float):
+        self._window = window
+        self._wall_dt_s = wall_dt_s
+        self._done = None
+        self._error = None
+        self._thread = threading.Thread(target=self._run, name="afterglow-frame-ahead", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        try:
+            w = self._window
+            self._done = w.advance(self._wall_dt_s)
+            for i in w.shown_views():
+                w._prepare_tube(i)
+        except BaseException as e:        # handed to the window's thread by result()
+            self._error = e
+
+    def result(self) -> list[int]:
+        self._thread.join()
+        if self._error is not None:
+            raise self._error
+        return self._done
+
+
 class Window:
     """A pygame window showing one or more machines (see the module docstring for keys).
 
@@ -230,6 +262,10 @@ class Window:
         self._shown: dict = {}          # what is on the window now (tubes, panel lines, status)
         self._fps_t = deque(maxlen=60)
         self._last_wall = None
+        # a window on a display presents a frame while the next one is computed (``_Ahead``)
+        self.present_ahead = not self.headless
+        self._ahead = None
+        self._prepared: dict = {}       # view -> its tube made ready ahead (_prepare_tube)
 
     @staticmethod
     def _load_font(px: int):
@@ -400,14 +436,21 @@ class Window:
         self._last_wall = now
         for event in pygame.event.get():
             self.handle_event(event)
-        done = self.advance(wall_dt_s)
+        done, self._ahead = self._ahead, None
+        if done is None:
+            done = self.advance(wall_dt_s)
         for v in self.views:
             v.note_wall(now)
         changed = self.draw()
+        worker = None
+        if self.present_ahead and self.running:
+            worker = _Ahead(self, wall_dt_s)
         if changed is None:
             pygame.display.flip()
         else:
             pygame.display.update(changed)
+        if worker is not None:
+            self._ahead = worker.result()
         spent = time.perf_counter() - now
         self.frame_s = spent if self.frames == 0 else 0.9 * self.frame_s + 0.1 * spent
         if self.over_budget:
@@ -500,6 +543,10 @@ class Window:
             return None
         return changed
 
+    def shown_views(self) -> list[int]:
+        """The views whose tubes the window shows (all of them tiled; the focused one in tabs)."""
+        return [self.focus] if self.layout == "tabs" or len(self.views) == 1 else list(range(len(self.views)))
+
     def _draw_tubes(self, area: pygame.Rect, full: bool = True) -> list:
         """Draw each shown tube; returns the rectangles of the window that changed."""
         self._tiles = []
@@ -535,11 +582,15 @@ class Window:
             key = ("tube", i)
             last = self._shown.get(key)
             self._tiles.append((i, rect))
+            ready = self._prepared.pop(i, None)
+            if ready is not None and not (ready[0] is img and ready[5] == v.screen_key
+                                          and ready[1] == (tw, th) and ready[2] == smooth):
+                ready = None
             if (last is not None and not overlays and not last["overlays"] and last["rect"] == rect
                     and last["smooth"] == smooth and last["image"].shape == img.shape):
-                boxes = changed_boxes(img, last["image"])
+                boxes = changed_boxes(img, last["image"]) if ready is None else ready[4]
                 if boxes:
-                    scaled = self._scaled(img, (tw, th), smooth)
+                    scaled = self._scaled(img, (tw, th), smooth) if ready is None else ready[3]
                     for x0, y0, x1, y1 in boxes:
                         part = pygame.Rect(math.floor(x0 * tw / iw) - 2, math.floor(y0 * th / ih) - 2, 0, 0)
                         part.width = math.ceil(x1 * tw / iw) + 2 - part.x
@@ -555,7 +606,8 @@ class Window:
                 self.surface.fill(BG, spot)
                 if last is not None:
                     changed.append(last["rect"].inflate(24, 24).clip(area))
-            self.surface.blit(self._scaled(img, (tw, th), smooth), rect.topleft)
+            whole = None if ready is None else ready[3]
+            self.surface.blit(self._scaled(img, (tw, th), smooth) if whole is None else whole, rect.topleft)
             if len(self.views) > 1:
                 pygame.draw.rect(self.surface, FOCUS if i == self.focus else PANEL_BG, rect.inflate(4, 4), 1)
                 self.surface.blit(self._text(v.name, FOCUS if i == self.focus else DIM), (rect.x + 4, rect.y + 2))
@@ -563,6 +615,18 @@ class Window:
             changed.append(spot)
             self._shown[key] = {"rect": rect, "overlays": overlays, "smooth": smooth, "image": img.copy()}
         return changed
+
+    def _prepare_tube(self, i: int) -> None:
+        """Ahead of drawing (``_Ahead``): view i's tube image, scaled to the size it was shown at
+        last, and the boxes where it differs from what is shown."""
+        img = self.views[i].screen()
+        last = self._shown.get(("tube", i))
+        if last is None:
+            return
+        rect, smooth = last["rect"], last["smooth"]
+        boxes = changed_boxes(img, last["image"]) if last["image"].shape == img.shape else None
+        scaled = self._scaled(img, rect.size, smooth) if boxes is None or boxes else None
+        self._prepared[i] = (img, rect.size, smooth, scaled, boxes, self.views[i].screen_key)
 
     @staticmethod
     def _scaled(img: np.ndarray, size, smooth: bool):
