@@ -164,8 +164,9 @@ class _Ahead:
     """The next frame's simulated time (and the tube images it shows) computed in a thread while
     the window presents this one: the X server takes its time to show a frame, and pygame lets
     go of the interpreter meanwhile.  ``result`` waits for it: nothing else runs the machines
-    concurrently, and the next frame's keys act on the frame after it (one frame later than a
-    window that does not present ahead; a headless window does not)."""
+    concurrently, but between frames they are one frame ahead of the picture, and the next
+    frame's keys act on the frame after it (one frame later than a window that does not
+    present ahead; a headless window does not)."""
 
     def __init__(self, window: "Window", wall_dt_s: float):
         self._window = window

@@ -325,3 +325,62 @@ def test_long_gone_light_is_exactly_black_and_the_tube_forgets_its_spot_classes(
     crt.advance_to(5_000 * MS)
     assert not crt.luminance().any() and not crt.image().any()
     assert all(crt._bank_empty) and not crt._class_used.any()
+
+
+def _random_samples(rng, n, now, size=128):
+    x = rng.uniform(-6, size + 6, n)            # a few off the screen, as the vector generator's margin
+    y = rng.uniform(-6, size + 6, n)
+    t = now - np.sort(rng.integers(0, 3_000_000, n))[::-1]
+    e = rng.choice([0.3, 0.875, 1.0, 2.5], n).astype(np.float32)
+    return x, y, t, e
+
+
+def test_how_a_batch_is_split_changes_nothing_to_the_last_bit():
+    """Each sample's weight depends on its own time and energy and on time_ns alone: one call,
+    three calls (one of them all of one energy, one all of one instant) or the samples reordered
+    with each pixel's samples still in time order leave the very same stored light."""
+    rng = np.random.default_rng(11)
+    now = 5_000_000
+    x, y, t, e = _random_samples(rng, 20_000, now)
+    e[5000:9000] = 0.875                        # a part of one energy
+    t[9000:12000] = t[9000]                     # a part of one instant
+    one, three, reordered = (CRT(128, 128, "P31") for _ in range(3))
+    for c in (one, three, reordered):
+        c.advance_to(now)
+    one.deposit(x, y, t, e)
+    for a, b in ((0, 5000), (5000, 9000), (9000, 20_000)):
+        three.deposit(x[a:b], y[a:b], t[a:b], e[a:b])
+    order = np.argsort(np.clip(y, 0, 127).astype(int) // 8, kind="stable")   # by band of rows
+    reordered.deposit(x[order], y[order], t[order], e[order])
+    for c in (three, reordered):
+        c.advance_to(now + 1_000_000)
+    one.advance_to(now + 1_000_000)
+    for c in (three, reordered):
+        np.testing.assert_array_equal(c.luminance(), one.luminance())
+        np.testing.assert_array_equal(c.image(), one.image())
+
+
+def test_samples_placed_once_deposit_exactly_as_the_samples_themselves():
+    """``pixel_index`` works out where each sample lands (-1 off the screen); ``deposit_indexed``
+    of the on-screen ones, with their times offset, is ``deposit`` of them all, to the last bit."""
+    rng = np.random.default_rng(12)
+    now = 7_000_000
+    x, y, t, e = _random_samples(rng, 30_000, now)
+    x[:3] = (-0.5, np.nan, 128.0)
+    crt_a, crt_b = CRT(128, 128, "P31"), CRT(128, 128, "P31")
+    index, _ = crt_a.pixel_index(x, y, e)
+    off = (x < 0) | (x >= 128) | (y < 0) | (y >= 128) | np.isnan(x)
+    assert np.array_equal(index < 0, off) and index[:3].tolist() == [-1, -1, -1]
+    on = ~off
+    span = crt_b.index_span(index[on], e[on], int(t[on].min()), int(t[on].max()))
+    offset = 1_000_000
+    for c in (crt_a, crt_b):
+        c.advance_to(now)
+    crt_a.deposit(x, y, t, e)
+    crt_b.deposit_indexed(index[on], t[on] - offset, e[on], span, t_offset=offset)
+    assert np.array_equal(crt_a._class_used, crt_b._class_used)
+    for c in (crt_a, crt_b):
+        c.advance_to(now + 500_000)
+    np.testing.assert_array_equal(crt_a.luminance(), crt_b.luminance())
+    with pytest.raises(ValueError):             # the span says when the samples are: not after time_ns
+        crt_b.deposit_indexed(index[on], t[on], e[on], (now + 10**9, now + 10**9) + span[2:])

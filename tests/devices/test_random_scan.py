@@ -546,3 +546,22 @@ def test_a_colour_table_bounds_set_colour_and_a_looping_pass_is_reported():
     memory.write(0, isa.words(e("JUMP", 0)))
     p = RandomScanProcessor(memory, None, single_pass=True, sink=_Sink())
     assert not p.run_pass(max_instructions=100) and p.instructions == 100 and not p.halted
+
+
+def test_a_replayed_frame_of_many_batches_is_the_executed_frame_to_the_last_bit():
+    """A replayed frame's samples are made once and handed to the tube in time slices ordered by
+    band of rows (so that its scatter walks memory in order): each pixel still adds its samples
+    in time order, so the light is the executed frame's exactly, at any instant, mid-frame too."""
+    prog = _vectors(400, seed=8)
+    fast, _, crt_fast = processor(*prog, size=4096)
+    slow, _, crt_slow = processor(*prog, size=4096, replay_frames=False)
+    for p in (fast, slow):
+        p.SAMPLE_BATCH = 2048                   # many slices a frame (the batch of a 1024 tube is 256 k)
+    period = VectorTiming().refresh_period_ns
+    for t in (2 * period + 3_000_001, 4 * period + 9_999_999, 6 * period, 6 * period + 123_457):
+        fast.run_until(t)
+        slow.run_until(t)
+        assert fast.state() == slow.state()
+        np.testing.assert_array_equal(crt_fast.luminance(), crt_slow.luminance())
+    slices = [c for tr in fast._traces.values() if tr.banded for c in tr.samples]
+    assert len(slices) > 1 and all(type(c).__name__ == "BandedSlice" for c in slices)    # it was replayed

@@ -176,3 +176,46 @@ def test_the_tube_takes_p1_from_the_one_phosphor_table():
     t = tube()
     assert t.p1_decay_to_10pct_ns == 27 * MS
     assert p1.time_to_fraction_s(0.1) * 1e9 == pytest.approx(t.p1_decay_to_10pct_ns, rel=0.01)
+
+
+def test_fading_light_is_grouped_by_pixel_exactly_as_a_sort_would():
+    """The tube groups many samples of a few pixels without sorting them all (a plotted curve
+    lights the same pixels again and again): the same pixels and the same grouping as np.unique."""
+    t = tube()
+    rng = np.random.default_rng(4)
+    idx = rng.integers(0, 256 * 195, 50_000)
+    idx[::3] = idx[0]                            # one pixel hit very often
+    u, inv = t._group_pixels(idx)
+    u_ref, inv_ref = np.unique(idx, return_inverse=True)
+    assert np.array_equal(u, u_ref) and np.array_equal(inv, inv_ref)
+
+
+def test_a_curve_of_tiny_vectors_stores_the_same_as_its_vectors_one_by_one():
+    """Vectors shorter than a sample step (a plotted curve: gnuplot's are a tenth of a pixel) are
+    written by their two ends at once; the stored picture is that of writing them separately."""
+    rng = np.random.default_rng(6)
+    n = 400
+    x0 = 20 + np.cumsum(rng.uniform(0, 0.3, n))
+    y0 = 100 + 40 * np.sin(x0 / 9)
+    x1, y1 = x0 + 0.2, y0 + 0.1
+    ts = 10**9 + np.arange(n, dtype=np.int64) * 40_000
+    a, b = tube(), tube()
+    a.write_vectors(x0, y0, x1, y1, ts, ts + 30_000, "store")
+    for k in range(0, n, 7):
+        b.write_vectors(x0[k:k + 7], y0[k:k + 7], x1[k:k + 7], y1[k:k + 7], ts[k:k + 7], ts[k:k + 7] + 30_000,
+                        "store")
+    assert np.array_equal(a.stored_mask(), b.stored_mask()) and a.stored_mask().sum() > 50
+    assert a.vectors_stored == b.vectors_stored == n
+    assert np.array_equal(a.image(), b.image())
+
+
+def test_erasing_a_blank_tube_costs_nothing_and_a_written_one_goes_dark():
+    t = tube()
+    t.erase(0)                                    # nothing stored: nothing to clear
+    t.write_vectors(10, 10, 200, 10, 600_000_000, 610_000_000, "store")      # 2.9 cm/ms: stores
+    assert t.stored_mask().any()
+    end = t.erase(700_000_000)
+    t.advance_to(end + 1)
+    assert not t.stored_mask().any()
+    img = t.image()
+    assert (img == img[0, 0]).all() and img[0, 0].tolist() == t._bg_rgb.tolist()

@@ -589,3 +589,47 @@ def test_the_mouse_and_function_keys_are_a_served_workstations_gks_input(make_wi
         assert g.get_choice() == (gks.OK, 3)
     finally:
         g.emergency_close_gks()
+
+
+def test_changed_boxes_cover_every_pixel_that_changed_and_nothing_when_none_did():
+    rng = np.random.default_rng(1)
+    for h, w in ((256, 256), (195, 256), (300, 417), (33, 65)):
+        a = rng.integers(0, 255, (h, w, 3), dtype=np.uint8)
+        b = a.copy()
+        assert W.changed_boxes(a, b) == []
+        ys, xs = rng.integers(0, h, 6), rng.integers(0, w, 6)
+        b[ys, xs, rng.integers(0, 3, 6)] ^= 1
+        boxes = W.changed_boxes(a, b)
+        assert boxes and all(0 <= x0 < x1 <= w and 0 <= y0 < y1 <= h for x0, y0, x1, y1 in boxes)
+        for y, x in zip(ys.tolist(), xs.tolist()):
+            assert any(x0 <= x < x1 and y0 <= y < y1 for x0, y0, x1, y1 in boxes)
+
+
+def test_a_paused_window_presents_nothing_of_the_tube_or_panels(make_window):
+    """Only what changed is presented: with the view paused the tube and the panels stay as
+    they are (the status line still shows the frame rate)."""
+    win = make_window()
+    win.run(3)
+    win.handle_key(" ")                          # pause
+    win.frame(1 / 60)
+    _, tube = win._tiles[0]
+    tube_area, panel, status = win.layout_rects()
+    changed = win.draw()
+    assert changed is not None
+    assert all(not r.colliderect(tube) and not r.colliderect(panel) for r in changed)
+
+
+def test_presenting_ahead_shows_the_same_frames(make_window):
+    """A window on a display computes the next frame while it presents one; frame for frame it
+    shows the same simulated instants and the same pixels as one that does not (and between
+    frames its machine is already one frame on)."""
+    shots = []
+    for ahead in (False, True):
+        win = make_window()
+        win.present_ahead = ahead
+        done = [win.frame(1 / 60) for _ in range(6)]
+        status = win.layout_rects()[2]               # (its frame rate and speed are the wall clock's)
+        shots.append((done, win.view.machine.time_ns, pygame.surfarray.array3d(win.surface)[:, :status.y].copy()))
+        win.close()
+    assert shots[0][0] == shots[1][0] and shots[1][1] == shots[0][1] + shots[0][0][-1][0]
+    assert np.array_equal(shots[0][2], shots[1][2])
