@@ -112,7 +112,11 @@ MIN_SPOT_SIGMA_PX = 0.25         # a narrower spot lights a single pixel
 FLUSH_BELOW_LN = -80.0           # stored weights under e^-80 are flushed to zero (see above)
 TONE_LUT_SIZE = 65536            # steps of the tone-curve lookup table
 STRIP_PIXELS = 1 << 16           # read-out works in strips of about this many pixels
-DEPOSIT_CHUNK = 1 << 16          # samples deposited at once: their work buffers (~40 B each) stay in cache
+# samples deposited at once (their work buffers are some 40 bytes each): samples in band order
+# (``deposit_indexed``) gain from chunks that stay in the processor's cache; samples in any order
+# (``deposit``) do not, measured, and go in larger ones
+DEPOSIT_CHUNK = 1 << 18
+INDEXED_CHUNK = 1 << 16
 TONE_TOP_VALUE = 16.0            # perceived values above this are shown as this (16x overexposed)
 
 _LN_FLT_MIN = math.log(float(np.finfo(np.float32).tiny))     # -87.3: float32's smallest normal
@@ -469,11 +473,10 @@ class CRT:
         pixel of path is a full-intensity line.
 
         The samples are checked whole first (nothing is deposited from a batch with a
-        bad sample), then worked through in chunks of ``DEPOSIT_CHUNK`` whose work
-        buffers stay in the processor's cache.  A chunk's weights depend only on each
-        sample's own time and energy and on ``time_ns``, so how a batch is chunked (or
-        split into calls at the same ``time_ns``) changes nothing, and each pixel adds
-        its samples in the order they are given.
+        bad sample), then worked through in chunks of at most ``DEPOSIT_CHUNK``.  A
+        sample's weight depends only on its own time and energy and on ``time_ns``, so
+        how a batch is chunked (or split into calls at the same ``time_ns``) changes
+        nothing, and each pixel adds its samples in the order they are given.
         """
         x = np.asarray(x)
         y = np.asarray(y)
@@ -564,7 +567,7 @@ class CRT:
         banks, e_one, _ = plan
         self._class_used |= np.asarray(span[4], dtype=bool)
         s = self._scratch
-        chunk = DEPOSIT_CHUNK
+        chunk = INDEXED_CHUNK
         for c0 in range(0, n, chunk):
             self._scatter_chunk(s, index[c0:c0 + chunk], t[c0:c0 + chunk], e[c0:c0 + chunk], banks, None,
                                 e_one, int(t_offset))
