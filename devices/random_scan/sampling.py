@@ -66,6 +66,10 @@ SEGMENT_COLUMNS = ("x0", "y0", "x1", "y1", "t0", "t1", "kind", "intensity", "lin
 BAND_COUNT = 256                    # a replayed frame's samples are ordered by up to this many bands of rows
 
 
+class _Chunks(list):
+    """A batch of sample chunks deposited one after the other (``BeamOutput._next_batch``)."""
+
+
 class BandedSlice:
     """One time slice (at most ``SAMPLE_BATCH`` samples) of a replayed frame's beam, made once.
 
@@ -333,6 +337,10 @@ class BeamOutput:
         self._pending_samples -= n
         if len(parts) == 1:
             return parts[0]
+        if self.light_pen is None:
+            # the chunks one after the other: the tube's deposit is the same however a batch is
+            # split (the light pen, which follows the beam across chunks, gets them joined)
+            return _Chunks(parts)
         return tuple(np.concatenate(a) for a in zip(*parts))
 
     def _deposit_until(self, t_ns: int) -> None:
@@ -345,23 +353,30 @@ class BeamOutput:
             batch = self._next_batch(t_ns)
             if batch is None:
                 return
-            if len(batch) == 3:
+            if isinstance(batch, _Chunks):
+                for chunk in batch:
+                    self._deposit_samples(chunk)
+            elif len(batch) == 3:
                 self._deposit_slice(*batch)
-                continue
-            x, y, t, e, blink, colour, tag = batch
-            if not len(t):
-                continue
-            energy = e
-            if blink.any():
-                p = self.timing.blink_period_ns
-                off = blink & ((t % p) >= p // 2)
-                energy = np.where(off, np.float32(0), energy)
-            if self.light_pen is not None:
-                self._sense_pen(x, y, t, energy, tag)
-            if getattr(self.crt, "colour_planes", None):
-                self.crt.deposit(x, y, t, energy, colour=colour)
             else:
-                self.crt.deposit(x, y, t, energy)
+                self._deposit_samples(batch)
+
+    def _deposit_samples(self, samples) -> None:
+        """Hand samples ``(x, y, t, e, blink, colour, tag)`` (time order) to the pen and the tube."""
+        x, y, t, e, blink, colour, tag = samples
+        if not len(t):
+            return
+        energy = e
+        if blink.any():
+            p = self.timing.blink_period_ns
+            off = blink & ((t % p) >= p // 2)
+            energy = np.where(off, np.float32(0), energy)
+        if self.light_pen is not None:
+            self._sense_pen(x, y, t, energy, tag)
+        if getattr(self.crt, "colour_planes", None):
+            self.crt.deposit(x, y, t, energy, colour=colour)
+        else:
+            self.crt.deposit(x, y, t, energy)
 
     def _deposit_slice(self, chunk: "PendingSlice", i0: int, i1: int) -> None:
         """Deposit samples i0..i1 (time order) of a replayed frame's slice: in band order, with
