@@ -55,7 +55,7 @@ from devices.random_scan.timing import LINESTYLE_PATTERNS, TUBE_UNITS
 KIND_VECTOR, KIND_DOT, KIND_STROKE, KIND_JOINED = 0, 1, 2, 3
 
 SAMPLE_BATCH = 1 << 18              # beam samples made and deposited at once, at most (~9 MB)
-REPLAY_SAMPLE_BUDGET = 1 << 20      # samples one recorded frame may keep for replay (~37 MB)
+REPLAY_SAMPLE_BUDGET = 1 << 20      # samples one recorded frame may keep for replay (~61 MB with their places)
 # the vector generator is sampled within this far of the tube face (screen units): the tube
 # drops samples off its face, and the light pen (aperture 6 units) sees a little beyond it
 CLIP_MARGIN_UNITS = 8.0
