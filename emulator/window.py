@@ -25,6 +25,13 @@ at whole refresh periods of *simulated* time.  So the same sequence of
 simulated advances gives the same cycles and pixels as a headless machine
 advanced by the same amounts (``View.log`` records them, for tests).
 
+A frame presents only what changed since the last one (the tiles of a tube image
+whose pixels differ from those shown, the panel lines whose text changed, the status
+line).  A window on a display (``present_ahead``; not a headless one) computes the
+next frame's advance, tube image and scaling in a thread while the X server takes
+this one: between frames its machines are a frame ahead of the picture, and keys
+act from the frame after next.
+
 Keys (they act on the focused workstation; ``KEY_HELP`` is the table the
 help overlay shows)::
 
