@@ -29,8 +29,8 @@ A frame presents only what changed since the last one (the tiles of a tube image
 whose pixels differ from those shown, the panel lines whose text changed, the status
 line).  A window on a display (``present_ahead``; not a headless one) computes the
 next frame's advance, tube image and scaling in a thread while the X server takes
-this one: between frames its machines are a frame ahead of the picture, and keys
-act from the frame after next.
+this one: between frames its machines are a frame ahead of the picture, and a key
+that changes how time runs (pause, speed) acts one frame later than headless.
 
 Keys (they act on the focused workstation; ``KEY_HELP`` is the table the
 help overlay shows)::
