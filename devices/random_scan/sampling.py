@@ -32,6 +32,13 @@ The sample budget (bounded by construction, whatever the display file holds)
   and ``MAX_TRACE``) until simulated time reaches them, and are sampled and deposited
   one batch at a time; each sample still decays from its own nanosecond.  Small
   batches are sampled at once, exactly as before.
+* A replayed frame's samples are made once, at its first replay (rows too, within the
+  budget below), and kept as ``BandedSlice``s: time slices of at most ``SAMPLE_BATCH``
+  samples whose places on the tube are worked out once (``CRT.pixel_index``) and which
+  are handed to the tube ordered by band of screen rows, so that its scatter walks its
+  memory in order instead of jumping about it.  The order is stable, so the samples that
+  land on one pixel still add up in time order and the picture is the same to the last
+  bit; the light pen, which follows the beam from sample to sample, sees them in time order.
 * A recorded frame keeps its samples for replay only up to ``REPLAY_SAMPLE_BUDGET``;
   its rows are kept instead (sampled again on each replay, batch by batch), and a frame
   whose cached samples would pass the budget is not kept for replay at all.
@@ -48,12 +55,87 @@ from devices.random_scan.timing import LINESTYLE_PATTERNS, TUBE_UNITS
 KIND_VECTOR, KIND_DOT, KIND_STROKE, KIND_JOINED = 0, 1, 2, 3
 
 SAMPLE_BATCH = 1 << 18              # beam samples made and deposited at once, at most (~9 MB)
-REPLAY_SAMPLE_BUDGET = 1 << 20      # samples one recorded frame may keep for replay (~37 MB)
+REPLAY_SAMPLE_BUDGET = 1 << 20      # samples one recorded frame may keep for replay (~61 MB with their places)
 # the vector generator is sampled within this far of the tube face (screen units): the tube
 # drops samples off its face, and the light pen (aperture 6 units) sees a little beyond it
 CLIP_MARGIN_UNITS = 8.0
 SEGMENT_COLUMNS = ("x0", "y0", "x1", "y1", "t0", "t1", "kind", "intensity", "linestyle", "blink", "colour",
                    "name", "address")
+
+
+BAND_COUNT = 256                    # a replayed frame's samples are ordered by up to this many bands of rows
+
+
+class _Chunks(list):
+    """A batch of sample chunks deposited one after the other (``BeamOutput._next_batch``)."""
+
+
+class BandedSlice:
+    """One time slice (at most ``SAMPLE_BATCH`` samples) of a replayed frame's beam, made once.
+
+    ``samples``: ``(x, y, t, e, blink, colour, tag)`` in time order, times relative to the
+    frame; for the tube, ``index`` (``CRT.pixel_index``, None if the tube cannot say or a
+    sample is off the screen), ``t`` and ``e`` ordered stably by band of rows, ``pos`` the
+    time-order position of each of them, ``span`` their extremes (times relative)."""
+
+    __slots__ = ("samples", "index", "t", "e", "pos", "span", "blinks")
+
+    def __init__(self, samples, crt, key):
+        self.samples = samples
+        t, e = samples[2], samples[3]
+        self.blinks = bool(samples[4].any())
+        self.index = self.t = self.e = self.pos = self.span = None
+        if not (hasattr(crt, "pixel_index") and not getattr(crt, "colour_planes", None)):
+            return
+        index, span = crt.pixel_index(samples[0], samples[1], e)
+        if len(index) and index.min() < 0:
+            return                      # some off the screen: deposited the ordinary way
+        order = np.argsort(key, kind="stable")      # a radix sort on bytes
+        self.index, self.t, self.e = index[order], t[order], e[order]
+        self.pos = order.astype(np.int32)
+        self.span = (int(t[0]), int(t[-1])) + span[2:]
+
+    def __len__(self) -> int:
+        return len(self.samples[2])
+
+
+class PendingSlice:
+    """A ``BandedSlice`` queued ``dt`` ns on: its samples ``i0 <= position < i1`` (time order)
+    are not deposited yet."""
+
+    __slots__ = ("band", "dt", "i0", "i1")
+
+    def __init__(self, band: BandedSlice, dt: int):
+        self.band, self.dt, self.i0, self.i1 = band, int(dt), 0, len(band)
+
+    def __len__(self) -> int:
+        return self.i1 - self.i0
+
+    def cut(self, t_ns: int) -> int:
+        """Time-order position after the last sample at or before ``t_ns`` (within i0..i1)."""
+        k = int(np.searchsorted(self.band.samples[2], t_ns - self.dt, side="right"))
+        return min(max(k, self.i0), self.i1)
+
+    def time_order(self, i0: int, i1: int) -> tuple:
+        """Samples i0..i1 in time order, times absolute."""
+        x, y, t, e, blink, colour, tag = (a[i0:i1] for a in self.band.samples)
+        return x, y, t + self.dt, e, blink, colour, tag
+
+
+def band_slices(samples: tuple, crt, size: int = SAMPLE_BATCH) -> list:
+    """A frame's samples (time order) as ``BandedSlice``s of ``size``, ordered for the tube
+    ``crt`` by band of ``height / BAND_COUNT`` (at least 8) rows; [samples] if they are not in
+    time order."""
+    t = samples[2]
+    if len(t) > 1 and (t[1:] < t[:-1]).any():
+        return [samples]
+    height = crt.height
+    rows_per_band = max(8, -(-height // BAND_COUNT))
+    band = np.multiply(samples[1], 1.0 / rows_per_band)       # (only a sort key: rounding is no matter)
+    np.clip(band, 0, 255, out=band)
+    key = band.astype(np.uint8)
+    return [BandedSlice(tuple(a[k0:k0 + size] for a in samples), crt, key[k0:k0 + size])
+            for k0 in range(0, len(t), size)]
 
 
 class VectorSink(Protocol):
@@ -205,6 +287,20 @@ class BeamOutput:
         pending = self._pending
         while pending and room > 0:
             chunk = pending[0]
+            if isinstance(chunk, PendingSlice):
+                # a replayed frame's slice: the part time has reached, as a batch of its own
+                if parts:
+                    break
+                k = chunk.cut(t_ns)
+                if k == chunk.i0:
+                    break
+                batch = (chunk, chunk.i0, k)
+                self._pending_samples -= k - chunk.i0
+                if k == chunk.i1:
+                    pending.pop(0)
+                else:
+                    chunk.i0 = k
+                return batch
             if not isinstance(chunk, tuple):
                 # rows waiting: sample those time has reached, a batch's worth at a time
                 if chunk[0, 4] > t_ns:
@@ -241,6 +337,10 @@ class BeamOutput:
         self._pending_samples -= n
         if len(parts) == 1:
             return parts[0]
+        if self.light_pen is None:
+            # the chunks one after the other: the tube's deposit is the same however a batch is
+            # split (the light pen, which follows the beam across chunks, gets them joined)
+            return _Chunks(parts)
         return tuple(np.concatenate(a) for a in zip(*parts))
 
     def _deposit_until(self, t_ns: int) -> None:
@@ -253,20 +353,64 @@ class BeamOutput:
             batch = self._next_batch(t_ns)
             if batch is None:
                 return
-            x, y, t, e, blink, colour, tag = batch
-            if not len(t):
-                continue
+            if isinstance(batch, _Chunks):
+                for chunk in batch:
+                    self._deposit_samples(chunk)
+            elif len(batch) == 3:
+                self._deposit_slice(*batch)
+            else:
+                self._deposit_samples(batch)
+
+    def _deposit_samples(self, samples) -> None:
+        """Hand samples ``(x, y, t, e, blink, colour, tag)`` (time order) to the pen and the tube."""
+        x, y, t, e, blink, colour, tag = samples
+        if not len(t):
+            return
+        energy = e
+        if blink.any():
+            p = self.timing.blink_period_ns
+            off = blink & ((t % p) >= p // 2)
+            energy = np.where(off, np.float32(0), energy)
+        if self.light_pen is not None:
+            self._sense_pen(x, y, t, energy, tag)
+        if getattr(self.crt, "colour_planes", None):
+            self.crt.deposit(x, y, t, energy, colour=colour)
+        else:
+            self.crt.deposit(x, y, t, energy)
+
+    def _deposit_slice(self, chunk: "PendingSlice", i0: int, i1: int) -> None:
+        """Deposit samples i0..i1 (time order) of a replayed frame's slice: in band order, with
+        their places on the tube known, unless something needs them in time order."""
+        band = chunk.band
+        colour_planes = getattr(self.crt, "colour_planes", None)
+        if band.index is None or band.blinks or colour_planes or self.light_pen is not None:
+            s = chunk.time_order(i0, i1)
+            x, y, t, e, blink, colour, tag = s
             energy = e
-            if blink.any():
+            if band.blinks:
                 p = self.timing.blink_period_ns
                 off = blink & ((t % p) >= p // 2)
                 energy = np.where(off, np.float32(0), energy)
             if self.light_pen is not None:
-                self._sense_pen(x, y, t, energy, tag)
-            if getattr(self.crt, "colour_planes", None):
-                self.crt.deposit(x, y, t, energy, colour=colour)
-            else:
-                self.crt.deposit(x, y, t, energy)
+                self._sense_pen(x, y, t, energy, tag)       # the pen follows the beam in time order
+            if band.index is None or band.blinks or colour_planes:
+                if colour_planes:
+                    self.crt.deposit(x, y, t, energy, colour=colour)
+                else:
+                    self.crt.deposit(x, y, t, energy)
+                return
+        dt = chunk.dt
+        if i0 == 0 and i1 == len(band):
+            index, t, e, span = band.index, band.t, band.e, band.span
+        else:
+            sel = band.pos >= i0 if i0 else None
+            below = band.pos < i1
+            sel = below if sel is None else (sel & below)
+            index, t, e = band.index[sel], band.t[sel], band.e[sel]
+            times = band.samples[2]
+            span = self.crt.index_span(index, e, int(times[i0]), int(times[i1 - 1]))
+        span = (span[0] + dt, span[1] + dt) + span[2:]
+        self.crt.deposit_indexed(index, t, e, span, t_offset=dt)
 
     def _sample_counts(self, segs: np.ndarray):
         """Per motion: the samples it makes inside the clip box, the index of its first, and its
