@@ -113,7 +113,7 @@ class Ins:
     """One decoded instruction with everything the issue logic needs, built once per kernel."""
 
     __slots__ = ("pc", "d", "mnem", "unit", "ii", "latency", "srcs", "deps", "dsts", "batch", "guarded",
-                 "run", "kind", "rdelay", "outside")
+                 "run", "kind", "rdelay", "outside", "stop")
 
     def __init__(self, pc: int, word: int, cfg: SMConfig):
         d = SIMT_ISA.decode(int(word))
@@ -265,13 +265,21 @@ def _make_runner(ins: Ins):
 
 
 def decode_kernel(words, cfg: SMConfig) -> list[Ins]:
-    return [Ins(pc, w, cfg) for pc, w in enumerate(words)]
+    """The kernel's instructions; each knows ``stop``: the first address at or after it that is not
+    register-only (or the kernel's end) -- how far a warp's values may run ahead of its issue."""
+    code = [Ins(pc, w, cfg) for pc, w in enumerate(words)]
+    stop = len(code)
+    for ins in reversed(code):
+        if not ins.batch:
+            stop = ins.pc
+        ins.stop = stop
+    return code
 
 
 # ====================================================================== warps and blocks
 class Warp:
     __slots__ = ("slot", "block", "wid", "age", "stack", "reg_ready", "reg_unit", "ready", "ins", "mask",
-                 "at_barrier", "done", "last_pending", "full", "issued", "done_cycle", "sched", "li")
+                 "at_barrier", "done", "full", "issued", "done_cycle", "sched", "li")
 
     def __init__(self, slot, block, wid, age, mask, sched):
         self.slot, self.block, self.wid, self.age = slot, block, wid, age
@@ -284,7 +292,6 @@ class Warp:
         self.full = mask
         self.at_barrier = False
         self.done = False
-        self.last_pending = -1
         self.issued = 0
         self.done_cycle = 0
         self.sched = sched
@@ -341,7 +348,12 @@ class SM:
         self.gto_last: list[Warp | None] = [None] * ns
         self.gto = c.policy == "gto"
         self.code: list[Ins] = []
-        self.pending: list = []
+        # value run-ahead (see ``_catch_up``): per slot, the next instruction whose values are not
+        # yet computed, the end of the straight-line segment they may run to, its lanes
+        self.vpc = np.zeros(W, dtype=np.int64)
+        self.vlim = np.zeros(W, dtype=np.int64)
+        self.vmask = np.zeros((W, L), dtype=bool)
+        self.vfull = np.zeros(W, dtype=bool)
         self.cycle = 0
         self.next_cycle = 0
         self.age = 0
@@ -400,7 +412,6 @@ class SM:
 
     def launch_block(self, launch, index: int, cycle: int) -> Block:
         """Make block ``index`` of ``launch`` resident from ``cycle``: fresh registers, new warps."""
-        self.flush()
         L = self.warp_size
         nthreads = launch.block_threads
         nwarps = -(-nthreads // L)
@@ -418,6 +429,7 @@ class SM:
             self.slot_ctaid[slot] = index
             self.slot_ntid[slot] = nthreads
             self.slot_nctaid[slot] = launch.grid
+            self.vpc[slot] = self.vlim[slot] = 0
             self.warps[slot] = w
             self._live_dirty = True
             b.warps.append(w)
@@ -436,43 +448,93 @@ class SM:
         return a
 
     def flush(self) -> None:
-        """Execute every deferred instruction: one numpy operation per PC over its warps."""
-        p = self.pending
-        if not p:
+        """Compute every value the resident warps' straight-line segments have left to compute."""
+        for w in self.warps:
+            if w is not None and not w.done:
+                self._catch_up(w)
+
+    def _catch_up(self, w: Warp) -> None:
+        """Compute ``w``'s register values up to its segment's end, and those of every other warp
+        whose segment covers the same addresses on the way: one numpy operation per address over
+        all the warps there.
+
+        Register-only instructions (``Ins.batch``) are not executed when they issue: their values
+        depend only on the warp's own registers, which nothing else writes, so they can be computed
+        later -- or earlier: a warp's *segment* is the straight line from its current pc to the next
+        instruction that is not register-only (a load, store, branch, exit, barrier, clock read) or
+        to its SIMT stack entry's reconvergence point, whichever comes first; until the warp issues
+        that instruction or reaches that point its path and its active lanes cannot change, so its
+        values may be computed for the whole segment at any time, even before the timing model
+        issues them.  They are computed when they are needed -- an instruction that reads values
+        (an address, a guard of a branch or exit, a stored word) or the end of the segment -- and then
+        for every warp at once.  The timing never depends on them.
+        """
+        s = w.slot
+        vpc, vlim = self.vpc, self.vlim
+        target = int(vlim[s])
+        if vpc[s] >= target:
             return
-        self.pending = []
-        if len(p) > 1:
-            p.sort(key=itemgetter(0))
         code = self.code
-        n = len(p)
+        vmask, vfull = self.vmask, self.vfull
+        # the warps with values to compute below ``target``: (from, to, slot), lowest first; they
+        # run together from where each joins until its segment (or ``target``) ends
+        todo = sorted((int(vpc[k]), min(int(vlim[k]), target), k) for k in np.flatnonzero(vpc < vlim).tolist()
+                      if vpc[k] < target)
+        n = len(todo)
         i = 0
-        while i < n:
-            pc = p[i][0]
-            j = i + 1
-            while j < n and p[j][0] == pc:
-                j += 1
-            if j - i == 1:
-                _, w, m = p[i]
-                w.last_pending = -1
-                s = w.slot
-                sel = slice(s, s + 1)
-                mask = None if m == self.full_mask else self._bool_mask(m)[None, :]
-            else:
-                group = sorted(p[i:j], key=lambda e: e[1].slot)
-                slots = [e[1].slot for e in group]
-                full = self.full_mask
-                allfull = True
-                for e in group:
-                    e[1].last_pending = -1
-                    if e[2] != full:
-                        allfull = False
-                if slots[-1] - slots[0] == len(slots) - 1:
-                    sel = slice(slots[0], slots[-1] + 1)
-                else:
-                    sel = np.asarray(slots, dtype=np.intp)
-                mask = None if allfull else np.stack([self._bool_mask(e[2]) for e in group])
-            code[pc].run(self, sel, mask)
-            i = j
+        group: list[tuple[int, int]] = []           # (to, slot) of the warps running now
+        q = todo[0][0]
+        idx = mask = None
+        changed = True
+        while q < target:
+            while i < n and todo[i][0] == q:
+                group.append((todo[i][1], todo[i][2]))
+                i += 1
+                changed = True
+            if any(e[0] <= q for e in group):
+                group = [e for e in group if e[0] > q]
+                changed = True
+            if not group:
+                if i >= n:
+                    break
+                q = todo[i][0]
+                continue
+            run = code[q].run
+            if run is not None:
+                if changed:
+                    changed = False
+                    slots = sorted(e[1] for e in group)
+                    lo, hi = slots[0], slots[-1]
+                    if hi - lo == len(slots) - 1:
+                        idx = slice(lo, hi + 1)
+                        full = bool(vfull[idx].all())
+                        mask = None if full else vmask[idx]
+                    else:
+                        idx = np.asarray(slots, dtype=np.intp)
+                        full = bool(vfull[idx].all())
+                        mask = None if full else vmask[idx]
+                run(self, idx, mask)
+            q += 1
+        for _, to, k in todo:
+            vpc[k] = to
+
+    def _segment(self, w: Warp) -> None:
+        """``w``'s stack top changed: finish the old segment's values, start the new one."""
+        s = w.slot
+        if self.vpc[s] < self.vlim[s]:
+            self._catch_up(w)
+        if not w.stack:
+            self.vpc[s] = self.vlim[s] = 0
+            return
+        pc, r, m = w.stack[-1]
+        lim = self.code[pc].stop if 0 <= pc < len(self.code) else pc
+        if pc <= r < lim:
+            lim = r
+        self.vpc[s] = pc
+        self.vlim[s] = lim
+        if lim > pc:
+            self.vfull[s] = m == self.full_mask
+            self.vmask[s] = self._bool_mask(m)
 
     # ------------------------------------------------------------ one cycle
     def step(self, t: int) -> int | None:
@@ -612,11 +674,6 @@ class SM:
                     if trace is not None:
                         trace.append((t, sm_id, w.block.index, w.wid, pc, mask))
                     if ins.batch:
-                        if ins.run is not None:
-                            if pc <= w.last_pending or len(self.pending) > 8192:
-                                self.flush()
-                            self.pending.append((pc, w, mask))
-                            w.last_pending = pc
                         unit = ins.unit
                         uf[unit] = t + ins.ii
                         ready = t + ins.rdelay
@@ -627,7 +684,7 @@ class SM:
                         pc += 1
                         top[0] = pc
                         if pc == top[1] or pc >= ncode:
-                            self._prepare(w, t)
+                            self._prepare(w, t, True)
                         else:
                             ins = code[pc]
                             w.ins = ins
@@ -642,7 +699,7 @@ class SM:
                         self.cycle = t
                         getattr(self, ins.kind)(w, ins, t, 0, top)
                         if not w.done:
-                            self._prepare(w, t)
+                            self._prepare(w, t, True)
                         if not self.blocks:
                             return None
                         if not self._live_dirty:
@@ -776,31 +833,32 @@ class SM:
         if self.trace is not None:
             self.trace.append((t, self.sm_id, w.block.index, w.wid, pc, mask))
         if ins.batch:
-            if ins.run is not None:
-                if pc <= w.last_pending or len(self.pending) > 8192:
-                    self.flush()
-                self.pending.append((pc, w, mask))
-                w.last_pending = pc
             self.unit_free[s][ins.unit] = t + ins.ii
             ready = t + ins.ii - 1 + ins.latency
             for r in ins.dsts:
                 w.reg_ready[r] = ready
                 w.reg_unit[r] = ins.unit
             top[0] = pc + 1
+            changed = False
         else:
             getattr(self, ins.kind)(w, ins, t, s, top)
+            changed = True
         if not w.done:
-            self._prepare(w, t)
+            self._prepare(w, t, changed)
 
-    def _prepare(self, w: Warp, t: int) -> None:
-        """Pop finished stack entries; find the warp's next instruction and when it may issue."""
+    def _prepare(self, w: Warp, t: int, changed: bool = True) -> None:
+        """Pop finished stack entries; find the warp's next instruction and when it may issue.
+        ``changed``: the stack top changed (a new value segment starts)."""
         st = w.stack
         while st:
             top = st[-1]
             if top[2] == 0 or (top[0] == top[1] and top[1] >= 0):
                 st.pop()
+                changed = True
                 continue
             break
+        if changed:
+            self._segment(w)
         if not st:
             self._warp_done(w, t)
             return
@@ -818,8 +876,8 @@ class SM:
         w.ready = ready
 
     def _lanes(self, w: Warp, ins: Ins, mask: int) -> np.ndarray:
-        """Bool lane mask: active and guard true (deferred work run first)."""
-        self.flush()
+        """Bool lane mask: active and guard true (the warp's values computed first)."""
+        self._catch_up(w)
         m = self._bool_mask(mask)
         if ins.guarded:
             g = self.P[ins.d.guard, w.slot]
@@ -876,7 +934,6 @@ class SM:
                     x.ready = max(x.ready, t + 1)
 
     def _do_CLOCK(self, w, ins, t, s, top):
-        self.flush()
         m = self._lanes(w, ins, top[2])
         self.R[ins.d.rd, w.slot, m] = t & 0xFFFFFFFF
         self._alu_done(w, ins, t, s, top)
@@ -893,7 +950,7 @@ class SM:
         """(lanes, byte addresses) of the access: every lane (a slice) when all are active."""
         d = ins.d
         if top[2] == self.full_mask and not ins.guarded:
-            self.flush()
+            self._catch_up(w)
             lanes = slice(None)
         else:
             lanes = np.flatnonzero(self._lanes(w, ins, top[2]))
@@ -981,6 +1038,7 @@ class SM:
     def _warp_done(self, w: Warp, t: int) -> None:
         if w.done:
             return
+        self._segment(w)                    # its last values (the registers stay for inspection)
         w.done = True
         self._live_dirty = True
         w.ready = INF                       # never selected again (its slot frees with its block)
@@ -992,7 +1050,6 @@ class SM:
         if self.gto_last[w.sched] is w:
             self.gto_last[w.sched] = None
         if b.live == 0:
-            self.flush()
             for x in b.warps:
                 self.warps[x.slot] = None
             self.blocks.remove(b)
