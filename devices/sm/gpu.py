@@ -58,6 +58,7 @@ class GPU:
         self.dram = DRAM(memory, config.dram)
         self.sms = [SM(i, config, self.dram, self) for i in range(n_sms)]
         self.cycle = 0
+        self.now = 0                    # the next cycle ``step_cycle`` runs
         self.launch: Launch | None = None
         self.launches = 0
         self.kernel_cycles = 0
@@ -105,6 +106,7 @@ class GPU:
                     progress = True
         self._heap = [(self.cycle, sm.sm_id) for sm in self.sms if sm.busy]
         heapq.heapify(self._heap)
+        self.now = self.cycle
         return launch
 
     def block_finished(self, sm: SM, block, cycle: int) -> None:
@@ -133,6 +135,19 @@ class GPU:
         if not self._heap:
             self._finish()
         return t
+
+    def step_cycle(self) -> int | None:
+        """Run one cycle of the SMs' clock, ``now``: every SM's work at that cycle (an SM whose warps
+        all wait does nothing: a stall cycle), then ``now`` moves on by one.  The cycle run, or None
+        when no launch is running.  Stall cycles are counted when the SM finds it cannot issue,
+        for the whole wait at once (as ``step`` counts them)."""
+        if not self._heap:
+            return None
+        c = self.now
+        while self._heap and self._heap[0][0] <= c:
+            self.step()
+        self.now = max(self.now, c + 1)
+        return c
 
     def run(self, max_cycles: int = 50_000_000) -> LaunchResult:
         """Run the launch to its end; its cycles and counters."""
@@ -167,18 +182,26 @@ class GPU:
         launch = self.launch
         end = max([launch.start_cycle] + [sm.last_done_cycle for sm in self.sms])
         self.cycle = max(self.cycle, end)
+        self.now = max(self.now, self.cycle)
         self.kernel_cycles += end - launch.start_cycle
         self.result = LaunchResult(end - launch.start_cycle, launch.start_cycle, end, self.counters())
 
     def launch_kernel(self, kernel, grid: int, block: int, params=(), shared_bytes: int = 0,
                       max_cycles: int = 50_000_000) -> LaunchResult:
         """``start`` then ``run``: one kernel launch to completion, counters for that launch only."""
+        self.begin(kernel, grid, block, params, shared_bytes)
+        return self.run(max_cycles)
+
+    def begin(self, kernel, grid: int, block: int, params=(), shared_bytes: int = 0) -> Launch:
+        """``start`` with the counters zeroed: a launch whose cycles ``step`` / ``step_cycle`` / ``run``
+        then run (``launch_kernel`` without the run: the window's single step)."""
+        if self.running:
+            raise SMFault("a kernel is still running")
         for sm in self.sms:
             sm.reset_counters()
             sm.last_done_cycle = self.cycle
         self.dram.reset_counters()
-        self.start(kernel, grid, block, params, shared_bytes)
-        return self.run(max_cycles)
+        return self.start(kernel, grid, block, params, shared_bytes)
 
     # ------------------------------------------------------------ counters
     def counters(self) -> dict[str, int]:

@@ -57,6 +57,49 @@ class GPUBoard(RasterBoard):
     def make_tube(self, width, height, phosphor, timing):
         return CRT(width=width, height=height, phosphor=phosphor)
 
+    # --------------------------------------------------------------- single step
+    @property
+    def sm_cycle(self) -> int:
+        """The SMs' clock: the next cycle a single step runs."""
+        return int(self.gpu.now)
+
+    def step(self) -> int:
+        """Single step: run ONE cycle of the SMs (the window's "." key).
+
+        With no kernel running, the step begins a re-render of the display file -- clear, the
+        display processor's pass, binning into work items -- whose line kernel then runs one SM
+        cycle per step (its first cycle in this step); the listing shows the kernel with every
+        warp's PC.  When the kernel's last cycle has run, the picture is swapped in at the next
+        vertical blank as after any re-render.  Simulated time does not move (the scan-out waits);
+        running time on (``run_until``) first finishes a stepped kernel.  Returns the cycles run: 1.
+        """
+        r = self.firmware.renderer
+        if r.stepped is None:
+            r.start_stepped()
+            if r.stepped is None:               # nothing to draw: the cleared picture, at once
+                self._stepped_finished(r.last_stats)
+                return 0
+        r.step_cycle()
+        if r.stepped_done:
+            self._stepped_finished(r.complete_stepped())
+        return 1
+
+    def _stepped_finished(self, st) -> None:
+        fw = self.firmware
+        if fw.scene3d is not None:
+            fw.scene3d(fw.renderer)
+        self.framebuffer.request_swap()
+        fw.regenerations += 1
+        fw.total_cycles += st.cycles
+        fw.total_pixels += st.pixels_written
+        fw.history.append(("single step", st))
+
+    def run_until(self, t_ns: int) -> None:
+        r = self.firmware.renderer
+        if r.stepped is not None:
+            self._stepped_finished(r.complete_stepped())
+        super().run_until(t_ns)
+
     # --------------------------------------------------------------- views
     def counters(self) -> dict[str, int]:
         out = super().counters()

@@ -66,6 +66,8 @@ class SMRenderer(RasterRenderer):
         self.launches = 0
         self.kernel_cycles = 0
         self.last_launch = None
+        self._stepping = False              # render(): start the kernel, do not run it (start_stepped)
+        self.stepped: RenderStats | None = None     # a re-render whose kernel runs cycle by cycle
 
     def work_items(self, rows: np.ndarray) -> np.ndarray:
         """(N, 8) uint32 work items of one pass's beam-on motions (the binning step)."""
@@ -106,16 +108,63 @@ class SMRenderer(RasterRenderer):
         b = fb._buffer(buffer)
         params = [n, self.work_base, fb.base_addresses[b], fb.stride_bytes, fb.width, fb.height]
         grid = -(-n // BLOCK_THREADS)
+        if self._stepping:
+            self.gpu.begin(self.kernel, grid, BLOCK_THREADS, params)
+            return 0
         result = self.gpu.launch_kernel(self.kernel, grid, BLOCK_THREADS, params)
-        dram.memory.touch()
+        self._launched(result)
+        return int(result.counters["bytes_stored"])
+
+    def _launched(self, result) -> None:
+        self.gpu.dram.memory.touch()
         self.launches += 1
         self.kernel_cycles += result.cycles
         self.last_launch = result
-        return int(result.counters["bytes_stored"])
 
     def render(self, swap: bool = True, clear: bool = True, buffer=None) -> RenderStats:
+        self.complete_stepped()
         st = super().render(swap, clear, buffer)
         if self.last_launch is not None and st.primitives:
             # the SMs' cycles replace the drawing processor's pixel writes
             st.cycles = st.clear_cycles + st.words_fetched * self.cost.word_fetch_cycles + self.last_launch.cycles
+        return st
+
+    # ------------------------------------------------------------ the window's single step
+    def start_stepped(self) -> RenderStats:
+        """Begin a re-render (clear, the display processor's pass, binning) whose kernel runs
+        only as ``step_cycle`` is called; no swap is requested (``complete_stepped`` returns the
+        stats when the kernel has finished)."""
+        self.complete_stepped()
+        self._stepping = True
+        try:
+            st = super().render(swap=False)
+        finally:
+            self._stepping = False
+        if self.gpu.running:
+            self.stepped = st
+        return st
+
+    def step_cycle(self) -> int | None:
+        """One cycle of the stepped launch's SMs (None: none is running)."""
+        if self.stepped is None:
+            return None
+        c = self.gpu.step_cycle()
+        self.gpu.dram.memory.touch()
+        return c
+
+    @property
+    def stepped_done(self) -> bool:
+        return self.stepped is not None and not self.gpu.running
+
+    def complete_stepped(self) -> RenderStats | None:
+        """Run the stepped launch to its end (if one is running) and account it; its stats."""
+        st = self.stepped
+        if st is None:
+            return None
+        self.stepped = None
+        result = self.gpu.run() if self.gpu.running else self.gpu.result
+        self._launched(result)
+        st.pixels_written = int(result.counters["bytes_stored"])
+        st.cycles = st.clear_cycles + st.words_fetched * self.cost.word_fetch_cycles + result.cycles
+        self.last_stats = st
         return st

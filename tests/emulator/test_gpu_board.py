@@ -104,3 +104,59 @@ def test_status_lines_and_kernel_listing(pair):
     assert [a for a, _, _, _ in gpu.board.listing(2, 3)] == list(range(0, 6))
     counters = gpu.board.counters()
     assert counters["kernel_launches"] >= 1 and counters["last_dram_bytes"] > 0
+
+
+def _listed_pcs(board):
+    """{warp label: pc} as the kernel listing marks them."""
+    out = {}
+    for addr, text, is_pc in board.kernel_listing():
+        if is_pc:
+            for label in text.split("<- ")[1].split():
+                out[label] = addr
+    return out
+
+
+def _core_pcs(board):
+    return {f"SM{sm.sm_id}.b{b}.w{w}": pc for sm in board.gpu.sms for b, w, pc, _, _ in sm.warp_states()}
+
+
+def test_single_step_runs_one_sm_cycle_and_the_listing_follows_the_warps():
+    m = _machine("gpu")
+    board = m.board
+    expected = _pixels(_machine("raster")).copy()
+    launches = board.firmware.renderer.launches
+    c0 = board.sm_cycle
+    assert m.step() == 1                         # the step begins a re-render: its kernel's first cycle
+    assert board.sm_cycle == c0 + 1
+    assert board.gpu.running
+    # the first cycle: each SM issued one warp's first instruction (S2R at address 0); the
+    # others wait at 0
+    pcs = _listed_pcs(board)
+    assert pcs == _core_pcs(board)
+    for sm in board.gpu.sms:
+        mine = sorted(pc for w, pc in pcs.items() if w.startswith(f"SM{sm.sm_id}."))
+        assert mine == ([0] * (len(mine) - 1) + [1] if sm.blocks else [])
+    assert len(pcs) >= 4
+    seen, moves = set(), 0
+    for k in range(120):
+        before = _core_pcs(board)
+        c = board.sm_cycle
+        m.step()
+        assert board.sm_cycle == c + 1           # exactly one SM cycle per step
+        after = _core_pcs(board)
+        assert _listed_pcs(board) == after       # the listing shows the core's PCs
+        moved = {w for w in after if before.get(w) != after[w]}
+        assert len(moved) <= len(board.gpu.sms)  # one issue per SM per cycle at most
+        seen |= moved
+        moves += len(moved)
+    assert seen == set(after) and moves >= 12    # every warp moved through the kernel, step by step
+    assert board.firmware.renderer.launches == launches      # the kernel is still running
+    w0 = board.gpu.sms[0].warp_states()[0]
+    assert f"  block {w0[0]} warp {w0[1]}: pc {w0[2]} mask " in "\n".join(board.status_lines())
+    # running on finishes the stepped kernel: the same picture as a whole re-render
+    m.run_frames(1)
+    assert not board.gpu.running
+    assert board.firmware.renderer.launches == launches + 1
+    fb = board.framebuffer
+    assert not fb.swap_pending and (fb.pixels(fb.displayed) == expected).all()
+    assert board.firmware.history[-1][0] == "single step"
