@@ -45,7 +45,7 @@ import numpy as np
 
 from devices.sm.config import SMConfig
 from devices.sm.isa import N_PREDS, N_REGS, NO_RECONVERGE, PT, SIMT_ISA, SPECIAL_REGISTERS, UNSIGNED
-from devices.sm.memory import DRAM, SMMemoryFault, bank_conflict_degree, coalesce
+from devices.sm.memory import DRAM, SMMemoryFault, bank_conflict_degree, coalesce_lists
 
 ALU, SFU, LSU, SHM, CTRL = range(5)
 UNITS = ("ALU", "SFU", "LSU", "SHM", "CTRL")
@@ -476,47 +476,29 @@ class SM:
             return
         code = self.code
         vmask, vfull = self.vmask, self.vfull
-        # the warps with values to compute below ``target``: (from, to, slot), lowest first; they
-        # run together from where each joins until its segment (or ``target``) ends
-        todo = sorted((int(vpc[k]), min(int(vlim[k]), target), k) for k in np.flatnonzero(vpc < vlim).tolist()
-                      if vpc[k] < target)
-        n = len(todo)
-        i = 0
-        group: list[tuple[int, int]] = []           # (to, slot) of the warps running now
-        q = todo[0][0]
-        idx = mask = None
-        changed = True
-        while q < target:
-            while i < n and todo[i][0] == q:
-                group.append((todo[i][1], todo[i][2]))
-                i += 1
-                changed = True
-            if any(e[0] <= q for e in group):
-                group = [e for e in group if e[0] > q]
-                changed = True
-            if not group:
-                if i >= n:
-                    break
-                q = todo[i][0]
+        # the warps with values to compute below ``target``: slots, from where, to where; they
+        # run together, each from where it joins until its segment (or ``target``) ends
+        ks = np.flatnonzero((vpc < vlim) & (vpc < target))
+        frm = vpc[ks]
+        to = np.minimum(vlim[ks], target)
+        points = sorted(set(frm.tolist()) | set(to.tolist()))
+        for a, b in zip(points, points[1:]):
+            # [a, b): the same warps throughout
+            g = ks[(frm <= a) & (to > a)]
+            if not g.size:
                 continue
-            run = code[q].run
-            if run is not None:
-                if changed:
-                    changed = False
-                    slots = sorted(e[1] for e in group)
-                    lo, hi = slots[0], slots[-1]
-                    if hi - lo == len(slots) - 1:
-                        idx = slice(lo, hi + 1)
-                        full = bool(vfull[idx].all())
-                        mask = None if full else vmask[idx]
-                    else:
-                        idx = np.asarray(slots, dtype=np.intp)
-                        full = bool(vfull[idx].all())
-                        mask = None if full else vmask[idx]
-                run(self, idx, mask)
-            q += 1
-        for _, to, k in todo:
-            vpc[k] = to
+            lo, hi = int(g[0]), int(g[-1]) + 1
+            idx = slice(lo, hi)             # numpy is much faster on a slice than on gathered rows
+            if hi - lo == g.size:
+                mask = None if vfull[idx].all() else vmask[idx]
+            else:                           # the slots between that are not running: masked off
+                mask = np.zeros((hi - lo, self.warp_size), dtype=bool)
+                mask[g - lo] = vmask[g]
+            for q in range(a, b):
+                run = code[q].run
+                if run is not None:
+                    run(self, idx, mask)
+        vpc[ks] = to
 
     def _segment(self, w: Warp) -> None:
         """``w``'s stack top changed: finish the old segment's values, start the new one."""
@@ -967,8 +949,8 @@ class SM:
 
     def _global(self, w, ins, t, s, top, addr, writes_reg):
         c = self.config.dram
-        lines, sectors = coalesce(addr, c.line_bytes, c.sector_bytes)
-        n = int(lines.size)
+        lines, sectors = coalesce_lists(addr.tolist(), c.line_bytes, c.sector_bytes)
+        n = len(lines)
         self.global_requests += 1
         self.global_transactions += n
         lat = self.config.lsu_latency

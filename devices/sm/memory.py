@@ -108,7 +108,9 @@ class DRAM:
         hits = busy = nsec = 0
         end = 0
         arrival = first_arrival
-        for addr, ns in zip(lines.tolist(), sectors.tolist()):
+        if not isinstance(lines, list):
+            lines, sectors = lines.tolist(), sectors.tolist()
+        for addr, ns in zip(lines, sectors):
             chunk, within = divmod(addr, il)
             ch = chunk % nch
             row_index = ((chunk // nch) * il + within) // rowb
@@ -140,6 +142,24 @@ class DRAM:
         self.bytes_moved += nsec * sb
         self.busy_cycles += busy
         return end + c.base_latency
+
+
+def coalesce_lists(addresses: list, line_bytes: int = 128, sector_bytes: int = 32) -> tuple[list, list]:
+    """``coalesce`` of a Python list of byte addresses (one warp's: a few dozen, where plain Python
+    beats numpy's call overhead): (line addresses ascending, sectors per line) as lists."""
+    lines: list[int] = []
+    counts: list[int] = []
+    per = line_bytes // sector_bytes
+    last = -1
+    for sec in sorted({a // sector_bytes for a in addresses}):
+        line = sec // per
+        if line == last:
+            counts[-1] += 1
+        else:
+            lines.append(line * line_bytes)
+            counts.append(1)
+            last = line
+    return lines, counts
 
 
 def coalesce(addresses: np.ndarray, line_bytes: int = 128, sector_bytes: int = 32):

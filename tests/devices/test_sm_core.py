@@ -447,3 +447,83 @@ def test_dram_serves_a_warp_access_as_one_transaction_after_another(access, befo
     assert drams[1].serve(lines, sectors, t) == one
     a, b = drams
     assert (a.channel_free, a.open_row, a.counters()) == (b.channel_free, b.open_row, b.counters())
+
+
+# ---------------------------------------------------------------------------- the executor's speed-ups keep every cycle
+# Register-only instructions' values run ahead of their issue (``SM._catch_up``), one numpy
+# operation per address over all the warps there; the timing never reads them.  These kernels --
+# the benchmark's mixed ALU / memory loop, and a divergent one (nested if/else, a loop whose trip
+# count varies by lane, lanes leaving early) -- give, run ahead (``GPU.fast``) and one cycle at a
+# time, the cycles, counters and memory that the executor before that change gave (recorded
+# from it: two launches each, the second starting from the first's DRAM and scheduler state).
+_DIVERGENT = """
+        S2R   R0, SR_GTID
+        S2R   R1, SR_LANEID
+        AND   R2, R1, 3
+        MOVI  R3, 0
+        MOVI  R9, 0
+        ISETP.EQ P0, R2, R9
+    @P0 BRA   even
+        IADD  R3, R3, 7
+        AND   R4, R1, 1
+        ISETP.EQ P1, R4, R9
+    @P1 BRA   inner
+        IMUL  R3, R3, 3
+        BRA   join
+inner:  IADD  R3, R3, 100
+        BRA   join
+even:   IADD  R5, R2, 5
+loop:   IADD  R3, R3, R5
+        IADD  R5, R5, -1
+        ISETP.GT P2, R5, R9
+    @P2 BRA   loop
+join:   SHL   R6, R0, 2
+        LDG   R7, [R6+0]
+        IADD  R7, R7, R3
+        MOVI  R8, 27
+        ISETP.GT P3, R1, R8
+    @P3 EXIT
+        STG   [R6+0], R7
+        EXIT
+"""
+
+_FIELDS = ("issued", "thread_instructions", "stall_dependency", "stall_memory", "stall_pipe_busy",
+           "dram_transactions", "dram_row_hits")
+_RECORDED = {   # kernel: ([cycles, *_FIELDS] of launch 1 and 2, sha1 of DRAM afterwards)
+    "mixed_lrr": ([[16895, 20544, 657408, 9248, 3804, 194, 1920, 1912], [16863, 20544, 657408, 9206, 3778, 198, 1920, 1920]], "bcf7da6afdcd347c"),
+    "mixed_gto": ([[15086, 20544, 657408, 7428, 2140, 60, 1920, 1912], [15032, 20544, 657408, 7504, 1948, 68, 1920, 1920]], "bcf7da6afdcd347c"),
+    "divergent_lrr": ([[1290, 1320, 23520, 318, 912, 28, 60, 52], [1256, 1320, 23520, 316, 848, 28, 60, 60]], "8d9825bb8e3cdaed"),
+    "divergent_gto_2sched": ([[1126, 1320, 23520, 955, 1623, 459, 60, 52], [1126, 1320, 23520, 1023, 1504, 456, 60, 60]], "8d9825bb8e3cdaed"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(_RECORDED))
+@pytest.mark.parametrize("fast", [True, False])
+def test_fast_execution_keeps_the_recorded_cycles_counters_and_memory(name, fast):
+    import hashlib
+
+    from tools.bench.sm import MIXED
+    kernel, cfg, grid, block, params = {
+        "mixed_lrr": (MIXED, SMConfig(), 8, 256, [24]),
+        "mixed_gto": (MIXED, SMConfig(policy="gto"), 8, 256, [24]),
+        "divergent_lrr": (_DIVERGENT, SMConfig(), 6, 160, []),
+        "divergent_gto_2sched": (_DIVERGENT, SMConfig(policy="gto", schedulers=2), 6, 160, []),
+    }[name]
+    g = GPU(cfg, n_sms=2, memory=1 << 16)
+    g.fast = fast
+    g.dram.words[:] = np.arange(g.dram.words.size, dtype=np.uint32) * 2654435761
+    k = assemble(kernel)
+    got = [[r.cycles] + [r.counters[f] for f in _FIELDS] for r in (g.launch_kernel(k, grid, block, params)
+                                                                  for _ in range(2))]
+    launches, digest = _RECORDED[name]
+    assert got == launches
+    assert hashlib.sha1(g.dram.bytes.tobytes()).hexdigest()[:16] == digest
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.integers(0, (1 << 20) - 1), min_size=1, max_size=64),
+       st.sampled_from([(128, 32), (128, 128), (256, 32)]))
+def test_coalescing_a_list_is_coalescing_an_array(addresses, sizes):
+    from devices.sm.memory import coalesce, coalesce_lists
+    lines, sectors = coalesce(np.array(addresses), *sizes)
+    assert coalesce_lists(addresses, *sizes) == (lines.tolist(), sectors.tolist())

@@ -160,3 +160,24 @@ def test_single_step_runs_one_sm_cycle_and_the_listing_follows_the_warps():
     fb = board.framebuffer
     assert not fb.swap_pending and (fb.pixels(fb.displayed) == expected).all()
     assert board.firmware.history[-1][0] == "single step"
+
+
+def test_the_line_kernel_keeps_its_recorded_cycles():
+    # the figures the executor gave before its values ran ahead of issue (SM._catch_up): the
+    # same cycles, counters and pixels, re-render after re-render (the second starts from the
+    # first's DRAM rows and scheduler state), run ahead or one SM cycle at a time
+    import hashlib
+
+    fields = ("issued", "thread_instructions", "stall_dependency", "stall_memory", "stall_pipe_busy",
+              "dram_transactions", "dram_row_hits")
+    for fast in (True, False):
+        m = _machine("gpu")
+        m.board.gpu.fast = fast
+        r = m.board.firmware.renderer
+        got = []
+        for _ in range(2):
+            m.board.firmware.regenerate("again")
+            got.append([r.last_launch.cycles] + [r.last_launch.counters[f] for f in fields])
+        assert got == [[142759, 17176, 146407, 124884, 490, 209, 4939, 4445]] * 2
+        fb = m.board.framebuffer
+        assert hashlib.sha1(fb.pixels(fb.draw_buffer).tobytes()).hexdigest() == "f7d416405f223037528f3c2047ff90e0fad125f4"
