@@ -870,6 +870,20 @@ class SM:
         return int(self.lane_bits[b].sum())
 
     # control
+    def _guard_mask(self, w, ins, m: int) -> int:
+        """The active lanes ``m`` whose guard is true, as a lane mask (the warp's values first)."""
+        self._catch_up(w)
+        d = ins.d
+        g = self.P[d.guard, w.slot]
+        if d.negate:
+            g = ~g
+        if m == self.full_mask:
+            if g.all():
+                return m
+            if not g.any():
+                return 0
+        return self._mask_int(g) & m
+
     def _do_BRA(self, w, ins, t, s, top):
         d = ins.d
         pc = top[0]
@@ -877,7 +891,7 @@ class SM:
             top[0] = d.target
             return
         m = top[2]
-        taken = self._mask_int(self._lanes(w, ins, m)) & m
+        taken = self._guard_mask(w, ins, m)
         if taken == m:
             top[0] = d.target
         elif taken == 0:
@@ -890,7 +904,7 @@ class SM:
 
     def _do_EXIT(self, w, ins, t, s, top):
         m = top[2]
-        ex = self._mask_int(self._lanes(w, ins, m)) & m if ins.guarded else m
+        ex = self._guard_mask(w, ins, m) if ins.guarded else m
         top[0] += 1
         for e in w.stack:
             e[2] &= ~ex
@@ -947,9 +961,34 @@ class SM:
             raise SMMemoryFault(f"SM {self.sm_id} block {w.block.index} warp {w.wid} pc {ins.pc}: "
                                 f"{ins.mnem} at {space} byte address {int(bad):#x} (size {limit:#x})")
 
+    def _global_addresses(self, w, ins, top, size):
+        """(lanes, byte addresses, the same as a list) of a global access, checked; (None, None, [])
+        when no lane is active and guarded true."""
+        d = ins.d
+        m = top[2]
+        self._catch_up(w)
+        if m == self.full_mask and not ins.guarded:
+            lanes = slice(None)
+        else:
+            b = self._bool_mask(m)
+            if ins.guarded:
+                g = self.P[d.guard, w.slot]
+                b = b & (~g if d.negate else g)
+            lanes = np.flatnonzero(b)
+            if not lanes.size:
+                return None, None, []
+        addr = self.R[d.ra, w.slot, lanes].astype(np.int64)
+        if d.imm:
+            addr += d.imm
+            addr &= 0xFFFFFFFF
+        lst = addr.tolist()
+        if max(lst) + size > self.dram.size or (size > 1 and any(a & (size - 1) for a in lst)):
+            self._check(w, ins, addr, size, self.dram.size, "global")
+        return lanes, addr, lst
+
     def _global(self, w, ins, t, s, top, addr, writes_reg):
         c = self.config.dram
-        lines, sectors = coalesce_lists(addr.tolist(), c.line_bytes, c.sector_bytes)
+        lines, sectors = coalesce_lists(addr, c.line_bytes, c.sector_bytes) if addr else ([], [])
         n = len(lines)
         self.global_requests += 1
         self.global_transactions += n
@@ -968,26 +1007,28 @@ class SM:
         top[0] += 1
 
     def _do_LDG(self, w, ins, t, s, top):
-        lanes, addr = self._addresses(w, ins, top, 4)
-        self._check(w, ins, addr, 4, self.dram.size, "global")
-        self.R[ins.d.rd, w.slot, lanes] = self.dram.words[addr >> 2]
-        self._global(w, ins, t, s, top, addr, True)
+        lanes, addr, lst = self._global_addresses(w, ins, top, 4)
+        if lst:
+            addr >>= 2
+            self.R[ins.d.rd, w.slot, lanes] = self.dram.words[addr]
+        self._global(w, ins, t, s, top, lst, True)
 
     def _do_STG(self, w, ins, t, s, top):
-        lanes, addr = self._addresses(w, ins, top, 4)
-        self._check(w, ins, addr, 4, self.dram.size, "global")
-        self.dram.words[addr >> 2] = self.R[ins.d.rd, w.slot, lanes]
-        self.dram.memory.touch()
-        self.bytes_stored += 4 * int(addr.size)
-        self._global(w, ins, t, s, top, addr, False)
+        lanes, addr, lst = self._global_addresses(w, ins, top, 4)
+        if lst:
+            addr >>= 2
+            self.dram.words[addr] = self.R[ins.d.rd, w.slot, lanes]
+            self.dram.memory.touch()
+            self.bytes_stored += 4 * len(lst)
+        self._global(w, ins, t, s, top, lst, False)
 
     def _do_STB(self, w, ins, t, s, top):
-        lanes, addr = self._addresses(w, ins, top, 1)
-        self._check(w, ins, addr, 1, self.dram.size, "global")
-        self.dram.bytes[addr] = (self.R[ins.d.rd, w.slot, lanes] & 0xFF).astype(np.uint8)
-        self.bytes_stored += int(addr.size)
-        self.dram.memory.touch()
-        self._global(w, ins, t, s, top, addr, False)
+        lanes, addr, lst = self._global_addresses(w, ins, top, 1)
+        if lst:
+            self.dram.bytes[addr] = self.R[ins.d.rd, w.slot, lanes].astype(np.uint8)
+            self.bytes_stored += len(lst)
+            self.dram.memory.touch()
+        self._global(w, ins, t, s, top, lst, False)
 
     def _shared(self, w, ins, t, s, top, addr, writes_reg):
         deg = bank_conflict_degree(addr >> 2, self.config.shared_banks)
