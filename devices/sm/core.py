@@ -572,7 +572,7 @@ class SM:
                     ul.append(w.ins.unit)
         self._live_dirty = False
 
-    def advance(self, t: int, limit: int) -> int | None:
+    def advance(self, t: int, limit: int, horizon: tuple[int, int] | None = None) -> int | None:
         """Run cycle ``t`` and the cycles after it while they touch nothing outside this SM.
 
         The same cycles as calling ``step`` for each of them: ``t`` is this SM's turn in the
@@ -582,6 +582,9 @@ class SM:
         SM does can change this SM's state (blocks go to the SM that finished one; DRAM
         answers are fixed at issue), so running those cycles before the other SMs catch up
         changes nothing; the first cycle that reaches outside is returned for its turn.
+        ``horizon``: (cycle, SM) of the other SMs' earliest next turn, if known: an instruction
+        that reaches outside runs here too while it comes before that turn in the global order
+        (nothing the other SMs do can come earlier).
         Returns the next cycle to run (None: idle); stops after ``limit``.
         """
         if len(self.sched_slots) != 1:
@@ -600,16 +603,20 @@ class SM:
         issued_n = thr = busy = 0
         first = True
         last = t
+        hz_t, hz_sm = horizon if horizon is not None else (INF, 0)
+        self._live_dirty = True
         try:
             while True:
                 if not first and t > limit:
                     return t
                 if self._live_dirty:
                     self._refresh_live()
-                lw = self._live_w[0]
-                rl = self._live_ready[0]
-                ul = self._live_unit[0]
-                n = len(lw)
+                    lw = self._live_w[0]
+                    rl = self._live_ready[0]
+                    ul = self._live_unit[0]
+                    lp = self._live_pos[0]
+                    n = len(lw)
+                    k = bisect_left(lp, self.rr_next[0])
                 w = None
                 if gto:
                     g = gto_last[0]
@@ -624,28 +631,27 @@ class SM:
                                     age = x.age
                                     w = x
                 elif n:
-                    lp = self._live_pos[0]
-                    k = bisect_left(lp, self.rr_next[0])
+                    # loose round-robin: the first ready warp from the one after the last issued
                     for i in range(k, n):
                         if rl[i] <= t and uf[ul[i]] <= t:
                             w = lw[i]
-                            wpos = lp[i]
                             break
                     else:
                         for i in range(k):
                             if rl[i] <= t and uf[ul[i]] <= t:
                                 w = lw[i]
-                                wpos = lp[i]
                                 break
                 if w is not None:
                     ins = w.ins
-                    if ins.outside and not first:
+                    if ins.outside and not first and (t > hz_t or (t == hz_t and sm_id > hz_sm)):
                         return t
                     last = t
                     if gto:
                         gto_last[0] = w
                     else:
-                        self.rr_next[0] = wpos + 1 if wpos + 1 < nslots else 0
+                        wpos = lp[i] + 1
+                        self.rr_next[0] = wpos if wpos < nslots else 0
+                        k = i + 1                   # = bisect_left(lp, rr_next): positions ascend
                     top = w.stack[-1]
                     pc = top[0]
                     mask = top[2]

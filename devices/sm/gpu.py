@@ -166,7 +166,7 @@ class GPU:
                 if t > limit:
                     heap.clear()
                     raise SMFault(f"runaway kernel: still running after {max_cycles} cycles")
-                nxt = sms[i].advance(t, limit) if self.fast else sms[i].step(t)
+                nxt = sms[i].advance(t, limit, heap[0] if heap else None) if self.fast else sms[i].step(t)
                 if nxt is not None:
                     push(heap, (nxt, i))
             if self.fast and trace is not None and len(sms) > 1:
