@@ -604,17 +604,17 @@ class SM:
         first = True
         last = t
         hz_t, hz_sm = horizon if horizon is not None else (INF, 0)
-        self._live_dirty = True
+        if self._live_dirty:
+            self._refresh_live()
+        lw, rl, ul, lp = self._live_w[0], self._live_ready[0], self._live_unit[0], self._live_pos[0]
+        n = len(lw)
+        k = bisect_left(lp, self.rr_next[0])
         try:
             while True:
                 if not first and t > limit:
                     return t
                 if self._live_dirty:
-                    self._refresh_live()
-                    lw = self._live_w[0]
-                    rl = self._live_ready[0]
-                    ul = self._live_unit[0]
-                    lp = self._live_pos[0]
+                    self._refresh_live()        # the same lists, refilled
                     n = len(lw)
                     k = bisect_left(lp, self.rr_next[0])
                 w = None
