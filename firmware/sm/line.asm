@@ -4,14 +4,17 @@
 ;   +0 x0  +4 y0  +8 x1  +12 y1       end points in frame-buffer pixels (column, row)
 ;   +16 skip                          1: the first pixel is the last vector's end (joined): not written
 ;   +20 colour                        the colour index written (one byte per pixel)
-;   +24 pattern                       line-style bits, bit k = pixel k of the pattern (1 = written)
-;   +28 length << 16 | phase          pattern length, and the phase of this vector's first written pixel
+;   +24 pattern                       line-style bits repeated to 32 and turned so that bit (i mod 32)
+;                                     says whether pixel i of this vector is written (1) by the style
+;   +28 0                             (reserved)
 ; Parameters: c[0] vectors, c[1] work items' byte address, c[2] frame buffer's byte address,
 ;             c[3] bytes per row, c[4] width, c[5] height.
 ;
 ; Bresenham without division: step i of the major axis moves the minor axis when the running
 ; remainder of 2 i m + M - 1 over 2 M wraps -- the same pixels as firmware.scan_convert's
 ; closed form floor((2 i m + M - 1) / (2 M)): the pixel nearest the line, ties to the smaller offset.
+; A joined vector starts its loop at pixel 1; the style bit of pixel i is the pattern shifted by
+; i (shift amounts are taken mod 32), so the loop keeps no phase.
 
         S2R   R0, SR_GTID
         LDC   R1, c[0]
@@ -28,9 +31,6 @@
         LDG   R8, [R2+16]           ; skip
         LDG   R9, [R2+20]           ; colour
         LDG   R10, [R2+24]          ; pattern bits
-        LDG   R11, [R2+28]
-        SHR   R12, R11, 16          ; pattern length
-        AND   R11, R11, 0xFF        ; phase
         ISUB  R13, R6, R4           ; dx
         ISUB  R14, R7, R5           ; dy
         ISUB  R15, R31, R13
@@ -51,26 +51,29 @@
         IADD  R25, R19, -1          ; remainder: M - 1
         SHL   R20, R20, 1           ; 2 m
         SHL   R26, R19, 1           ; 2 M
-        MOVI  R27, 0                ; i
+        MOV   R27, R8               ; i: from the first pixel written (1 when joined)
+        ISETP.GT P6, R27, R19
+    @P6 EXIT                        ; a joined vector of one pixel: nothing to write
+        ISETP.NE P5, R8, R31        ; joined: step over the first pixel
+    @P5 IADD  R4, R4, R21
+    @P5 IADD  R5, R5, R22
+    @P5 IADD  R25, R25, R20
+        ISETP.GE P3, R25, R26       ; (M - 1 < 2 M: never true for a lane that did not step)
+    @P3 IADD  R4, R4, R23
+    @P3 IADD  R5, R5, R24
+    @P3 ISUB  R25, R25, R26
         LDC   R28, c[2]
         LDC   R29, c[3]
         LDC   R30, c[4]
         LDC   R1, c[5]
-loop:   ISETP.GE P2, R27, R8        ; past the skipped first pixel
-        SHR   R2, R10, R11
-        AND   R2, R2, 1             ; the pattern's bit
-        SELP  R2, R2, R31, P2
-        ISETP.LT.U P3, R4, R30      ; clipped to the frame buffer
-    @!P3 MOVI R2, 0
-        ISETP.LT.U P3, R5, R1
-    @!P3 MOVI R2, 0
+loop:   SHR   R2, R10, R27          ; the style's bit for pixel i
+        AND   R2, R2, 1
         ISETP.NE P4, R2, R31
+    @P4 ISETP.LT.U P4, R4, R30      ; clipped to the frame buffer
+    @P4 ISETP.LT.U P4, R5, R1
         IMAD  R3, R5, R29, R28
         IADD  R3, R3, R4
     @P4 STB   [R3+0], R9            ; one pixel
-    @P2 IADD  R11, R11, 1           ; the pattern runs on over written and skipped-by-style pixels
-        ISETP.EQ P3, R11, R12
-    @P3 MOVI  R11, 0
         IADD  R4, R4, R21           ; step the major axis
         IADD  R5, R5, R22
         IADD  R25, R25, R20

@@ -43,10 +43,12 @@ def load_kernel(name: str):
 
 
 def _patterns():
-    """Per line style: (bits as an integer, length)."""
+    """Per line style: (its bits repeated to 32 as an integer, its length); every length divides 32."""
     out = []
     for bits in _PATTERN_BITS:
-        out.append((int(sum(1 << i for i, b in enumerate(bits) if b)), int(bits.size)))
+        if 32 % bits.size:
+            raise ValueError(f"a line style of {bits.size} pixels does not repeat in 32 bits")
+        out.append((int(sum(1 << i for i in range(32) if bits[i % bits.size])), int(bits.size)))
     return out
 
 
@@ -88,10 +90,13 @@ class SMRenderer(RasterRenderer):
         first = np.cumsum(kept) - kept
         reset_at = np.where(change | ~joined, first, 0)
         phase = first - np.maximum.accumulate(reset_at)
-        bits = np.array([p[0] for p in self.patterns], dtype=np.int64)[style]
-        length = np.array([p[1] for p in self.patterns], dtype=np.int64)[style]
-        items = np.stack([c0, r0, c1, r1, joined.astype(np.int64), colour, bits,
-                          (length << 16) | (phase % length)], axis=1)
+        # the style repeated to 32 bits (every length divides 32) and turned so that bit (i mod 32)
+        # is pixel i of the vector: pixel ``joined`` (the first written) takes the style at ``phase``
+        rep = np.array([p[0] for p in self.patterns], dtype=np.uint64)[style]
+        turn = ((phase - joined) % 32).astype(np.uint64)
+        bits = ((rep >> turn) | (rep << (np.uint64(32) - turn))) & np.uint64(0xFFFFFFFF)
+        items = np.stack([c0, r0, c1, r1, joined.astype(np.int64), colour, bits.astype(np.int64),
+                          np.zeros(n, dtype=np.int64)], axis=1)
         return (items & 0xFFFFFFFF).astype(np.uint32)
 
     def _draw(self, rows: np.ndarray, st: RenderStats, buffer) -> int:
