@@ -39,7 +39,8 @@ the next cycle at which one can, and the skipped cycles are counted as stalls by
 from __future__ import annotations
 
 from bisect import bisect_left
-from operator import itemgetter
+from functools import reduce
+from operator import or_
 
 import numpy as np
 
@@ -354,6 +355,7 @@ class SM:
         self.vlim = np.zeros(W, dtype=np.int64)
         self.vmask = np.zeros((W, L), dtype=bool)
         self.vfull = np.zeros(W, dtype=bool)
+        self._vmask_int = [0] * W                  # vmask's rows as lane masks
         self.cycle = 0
         self.next_cycle = 0
         self.age = 0
@@ -514,7 +516,8 @@ class SM:
             lim = r
         self.vpc[s] = pc
         self.vlim[s] = lim
-        if lim > pc:
+        if lim > pc and self._vmask_int[s] != m:
+            self._vmask_int[s] = m
             self.vfull[s] = m == self.full_mask
             self.vmask[s] = self._bool_mask(m)
 
@@ -988,7 +991,7 @@ class SM:
             addr += d.imm
             addr &= 0xFFFFFFFF
         lst = addr.tolist()
-        if max(lst) + size > self.dram.size or (size > 1 and any(a & (size - 1) for a in lst)):
+        if max(lst) + size > self.dram.size or (size > 1 and reduce(or_, lst) & (size - 1)):
             self._check(w, ins, addr, size, self.dram.size, "global")
         return lanes, addr, lst
 
