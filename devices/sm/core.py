@@ -27,11 +27,18 @@ greedy-then-oldest (``gto``) keeps issuing the same warp until it stalls, then t
 ready one.  A result is ready ``ii - 1 + latency`` cycles after issue (the last lane group
 enters the pipeline ``ii - 1`` cycles after the first).
 
-Execution (values) happens at issue, in issue order; register-only instructions are
-*deferred* and executed later in one numpy operation for every warp that issued the same
-PC (the timing never depends on their values: registers are private to a warp).  Anything
-that needs values -- memory addresses, a guarded branch or EXIT, the clock -- first runs
-everything deferred.  ``devices.sm.reference`` is the scalar executor that checks this.
+Values and timing are separate.  Instructions that touch memory, branch, exit, wait at a
+barrier or read the clock execute at issue, in issue order.  Register-only instructions do not
+execute when they issue: their values depend only on the warp's own registers, so they are
+computed when something needs them -- an address, a guard, a stored word, the end of the warp's
+straight-line *segment* (``SM._catch_up``) -- and then for every warp whose segment covers the
+same instruction, in one numpy operation over a (warps x lanes) slice of the register file.
+A segment may be computed before its instructions issue (its path and lanes cannot change
+until the warp issues the instruction that ends it), never after that instruction: mid-run a
+warp's registers may already hold results its timing has not issued yet; they are exact at
+every instruction that reads them and when the warp ends.  The
+timing never depends on these values; ``devices.sm.reference`` is the scalar executor that
+checks them, and the tests keep the cycles the executor gave before it ran values ahead.
 
 Cycles are counted only where something changes: when no warp can issue, the SM jumps to
 the next cycle at which one can, and the skipped cycles are counted as stalls by reason.
