@@ -14,7 +14,8 @@
 ; remainder of 2 i m + M - 1 over 2 M wraps -- the same pixels as firmware.scan_convert's
 ; closed form floor((2 i m + M - 1) / (2 M)): the pixel nearest the line, ties to the smaller offset.
 ; A joined vector starts its loop at pixel 1; the style bit of pixel i is the pattern shifted by
-; i (shift amounts are taken mod 32), so the loop keeps no phase.
+; i (shift amounts are taken mod 32), so the loop keeps no phase.  The loop draws two pixels a
+; turn (the second masked off past the vector's end): half the branches.
 
         S2R   R0, SR_GTID
         LDC   R1, c[0]
@@ -74,6 +75,24 @@ loop:   SHR   R2, R10, R27          ; the style's bit for pixel i
         IMAD  R3, R5, R29, R28
         IADD  R3, R3, R4
     @P4 STB   [R3+0], R9            ; one pixel
+        IADD  R4, R4, R21           ; step the major axis
+        IADD  R5, R5, R22
+        IADD  R25, R25, R20
+        ISETP.GE P3, R25, R26
+    @P3 IADD  R4, R4, R23           ; and the minor one when the remainder wraps
+    @P3 IADD  R5, R5, R24
+    @P3 ISUB  R25, R25, R26
+        IADD  R27, R27, 1
+        ISETP.LE P1, R27, R19
+        SHR   R2, R10, R27          ; pixel i + 1, if the vector has it
+        AND   R2, R2, 1
+    @!P1 MOVI R2, 0                 ; past the vector's end: nothing
+        ISETP.NE P4, R2, R31
+    @P4 ISETP.LT.U P4, R4, R30      ; clipped to the frame buffer
+    @P4 ISETP.LT.U P4, R5, R1
+        IMAD  R3, R5, R29, R28
+        IADD  R3, R3, R4
+    @P4 STB   [R3+0], R9            ; a second pixel
         IADD  R4, R4, R21           ; step the major axis
         IADD  R5, R5, R22
         IADD  R25, R25, R20

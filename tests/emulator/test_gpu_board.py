@@ -178,6 +178,6 @@ def test_the_line_kernel_keeps_its_recorded_cycles():
         for _ in range(2):
             m.board.firmware.regenerate("again")
             got.append([r.last_launch.cycles] + [r.last_launch.counters[f] for f in fields])
-        assert got == [[109445, 12426, 107614, 96448, 392, 179, 4909, 4409]] * 2
+        assert got == [[109692, 12480, 108766, 96644, 392, 176, 4909, 4409]] * 2
         fb = m.board.framebuffer
         assert hashlib.sha1(fb.pixels(fb.draw_buffer).tobytes()).hexdigest() == "f7d416405f223037528f3c2047ff90e0fad125f4"
