@@ -12,7 +12,7 @@
                              ``tools.bench random_scan``: RE-RENDERS per wall second, each one a
                              forced ``regenerate`` -- the display processor's pass, binning, and
                              line.asm launched and simulated cycle by cycle on 2 SMs (one launch of
-                             16 blocks x 128 threads, ~78,000 warp instructions, ~169,000 cycles: the
+                             16 blocks x 128 threads, ~78,000 warp instructions, ~168,000 cycles: the
                              pixel stores, each lane a different vector, are ~82,000 DRAM
                              transactions, mostly row misses, so the channels set the pace)
   sm_display_file_2k_refresh_fps  the same board and display file, unchanged: 60 Hz REFRESHES
@@ -22,7 +22,7 @@
                              not the SMs'.  (A re-render of an unchanged file is not replayed from
                              a cache: the DRAM's open rows, its channels still busy with the last
                              stores and the round-robin pointers differ after every launch, so
-                             each re-render really takes different cycles: 169,102, 168,420, ...)
+                             each re-render really takes different cycles: 167,856, 167,943, ...)
 """
 from __future__ import annotations
 
