@@ -9,7 +9,8 @@
   sm_thread_instr_per_s_gto  the same kernel under greedy-then-oldest
   sm_ipc                     warp instructions per SM cycle of that run (per SM)
   sm_display_file_2k_fps     the gpu board re-rendering the 2,000-vector display file of
-                             ``tools.bench random_scan``: RE-RENDERS per wall second, each one a
+                             ``tools.bench random_scan``: RE-RENDERS per wall second (the fastest
+                             of 3; the thread-instruction rates too: best of 3 launches), each one a
                              forced ``regenerate`` -- the display processor's pass, binning, and
                              line.asm launched and simulated cycle by cycle on 2 SMs (one launch of
                              16 blocks x 128 threads, ~78,000 warp instructions, ~168,000 cycles: the
@@ -56,15 +57,19 @@ loop:   LDG   R6, [R1+0]
 """
 
 
-def thread_instr_per_s(policy: str = "lrr", iterations: int = 24) -> tuple[float, float]:
+def thread_instr_per_s(policy: str = "lrr", iterations: int = 24, repeat: int = 3) -> tuple[float, float]:
+    """The fastest of ``repeat`` launches (one launch is ~0.1 s: on a shared machine a single
+    timing is mostly noise)."""
     cfg = SMConfig(policy=policy)
     gpu = GPU(cfg, n_sms=2, memory=1 << 20)
     k = assemble(MIXED)
     gpu.launch_kernel(k, 2, 256, params=[2])            # warm-up
-    t0 = time.perf_counter()
-    r = gpu.launch_kernel(k, 8, 256, params=[iterations])
-    dt = time.perf_counter() - t0
-    return r.counters["thread_instructions"] / dt, r.counters["issued"] / r.cycles / len(gpu.sms)
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        r = gpu.launch_kernel(k, 8, 256, params=[iterations])
+        best = min(best, time.perf_counter() - t0)
+    return r.counters["thread_instructions"] / best, r.counters["issued"] / r.cycles / len(gpu.sms)
 
 
 def display_file_fps(frames: int = 3) -> float:
@@ -75,10 +80,12 @@ def display_file_fps(frames: int = 3) -> float:
     load_vectors(m, 2_000)
     fw = m.board.firmware
     fw.regenerate("warm-up")
-    t0 = time.perf_counter()
+    best = float("inf")                 # the fastest re-render (see thread_instr_per_s)
     for _ in range(frames):
+        t0 = time.perf_counter()
         fw.regenerate("bench")
-    return frames / (time.perf_counter() - t0)
+        best = min(best, time.perf_counter() - t0)
+    return 1.0 / best
 
 
 def display_file_refresh_fps(frames: int = 30) -> float:
