@@ -1012,12 +1012,9 @@ class SM:
         half = lat // 2
         done = t + lat
         if n:
-            if writes_reg:
-                back = self.dram.serve(lines, sectors, t + half) + (lat - half)
-                if back > done:
-                    done = back
-            else:                           # a store: nothing waits for its answer
-                self.dram.serve_later(lines, sectors, t + half)
+            back = self.dram.serve(lines, sectors, t + half) + (lat - half)
+            if back > done:
+                done = back
         self.unit_free[s][LSU] = t + max(ins.ii, n)
         if writes_reg:
             r = ins.d.rd

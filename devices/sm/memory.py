@@ -14,8 +14,7 @@ arrival order, one at a time: a transaction starts when the channel is free, pay
 ``row_miss_cycles`` if its bank has another row open, then holds the channel for
 ``ceil(bytes / bytes_per_cycle)`` cycles; its data arrives ``base_latency`` cycles after
 the transfer ends.  So bandwidth (bytes per cycle per channel) and latency are separate,
-and streams of hits to an open row run at full bandwidth.  A store's transactions, whose answer
-nothing waits for, are queued and served together (numpy) when the channels are next looked at.
+and streams of hits to an open row run at full bandwidth.
 
 Shared memory: 32 banks of 4-byte words (bank = word address mod 32).  A warp's access is
 served in as many passes as the largest number of *distinct* words any one bank is asked
@@ -53,21 +52,16 @@ class DRAM:
         self.row_hits = 0
         self.row_misses = 0
         self.busy_cycles = 0             # summed over channels
-        # stores' transactions not yet served (``serve_later``): (lines, sectors, first arrival)
-        self._later: list[tuple[list, list, int]] = []
-        self._later_n = 0
 
     @property
     def size(self) -> int:
         return int(self.bytes.size)
 
     def reset_counters(self) -> None:
-        self.settle()
         self.transactions = self.sectors = self.bytes_moved = self.row_hits = self.row_misses = 0
         self.busy_cycles = 0
 
     def counters(self) -> dict[str, int]:
-        self.settle()
         return {"dram_transactions": self.transactions, "dram_sectors": self.sectors,
                 "dram_bytes": self.bytes_moved, "dram_row_hits": self.row_hits,
                 "dram_row_misses": self.row_misses, "dram_busy_cycles": self.busy_cycles}
@@ -83,7 +77,6 @@ class DRAM:
 
     def transaction(self, line_addr: int, n_sectors: int, arrival: int) -> int:
         """Serve one line's ``n_sectors`` sectors arriving at cycle ``arrival``; the cycle its data is back."""
-        self.settle()
         c = self.config
         ch, bank, row = self.locate(line_addr)
         start = max(arrival, self.channel_free[ch])
@@ -108,85 +101,6 @@ class DRAM:
     def serve(self, lines, sectors, first_arrival: int) -> int:
         """Serve one warp access's lines in order, line ``k`` arriving at ``first_arrival + k``:
         ``transaction`` for each, in one loop; the cycle the last data is back."""
-        if self._later:
-            self.settle()
-        return self._serve(lines, sectors, first_arrival)
-
-    def serve_later(self, lines: list, sectors: list, first_arrival: int) -> None:
-        """``serve`` for an access whose answer nobody waits for (a store): queued, and served --
-        in the same order, with the same cycles -- when anything next looks at the channels
-        (a load, ``transaction``, the counters, ``settle``)."""
-        self._later.append((lines, sectors, first_arrival))
-        self._later_n += len(lines)
-        if self._later_n >= 1 << 16:        # a bounded queue
-            self.settle()
-
-    def settle(self) -> None:
-        """Serve the queued stores' transactions (``serve_later``): channel_free, open_row and the
-        counters are then up to date.  Many at once: numpy over all of them."""
-        later = self._later
-        if not later:
-            return
-        self._later = []
-        n, self._later_n = self._later_n, 0
-        if n < 64:
-            for lines, sectors, first in later:
-                self._serve(lines, sectors, first)
-            return
-        c = self.config
-        addr = np.fromiter((a for e in later for a in e[0]), dtype=np.int64, count=n)
-        nsec = np.fromiter((k for e in later for k in e[1]), dtype=np.int64, count=n)
-        arrival = np.fromiter((e[2] + k for e in later for k in range(len(e[0]))), dtype=np.int64, count=n)
-        chunk, within = np.divmod(addr, c.interleave_bytes)
-        ch = chunk % c.channels
-        row_index = ((chunk // c.channels) * c.interleave_bytes + within) // c.row_bytes
-        bank_key = ch * c.banks + row_index % c.banks
-        row = row_index // c.banks
-        # row-buffer hits: each transaction against the row its bank had open just before it
-        rows = np.array(self.open_row, dtype=np.int64).reshape(-1)
-        o = np.argsort(bank_key, kind="stable")
-        kb, rb = bank_key[o], row[o]
-        first = np.empty(n, dtype=bool)
-        first[0] = True
-        np.not_equal(kb[1:], kb[:-1], out=first[1:])
-        before = np.empty(n, dtype=np.int64)
-        before[1:] = rb[:-1]
-        before[first] = rows[kb[first]]
-        hit = np.empty(n, dtype=bool)
-        hit[o] = before == rb
-        last = np.empty(n, dtype=bool)
-        last[-1] = True
-        last[:-1] = first[1:]
-        rows[kb[last]] = rb[last]
-        d = -(-(nsec * c.sector_bytes) // c.bytes_per_cycle) + np.where(hit, 0, c.row_miss_cycles)
-        # each channel in queue order: end = max(arrival, the channel's last end) + d, as a running
-        # maximum: end_k = D_k + max(free, max_{j<=k} (arrival_j - D_{j-1})) with D the running sum of d
-        o = np.argsort(ch, kind="stable")
-        cg, ag, dg = ch[o], arrival[o], d[o]
-        first[0] = True
-        np.not_equal(cg[1:], cg[:-1], out=first[1:])
-        group = np.cumsum(first) - 1
-        dsum = np.cumsum(dg)
-        dsum -= (dsum - dg)[first][group]
-        v = ag - (dsum - dg)
-        span = int(v.max() - v.min()) + 1
-        m = np.maximum.accumulate(v + group * span) - group * span
-        free = np.array(self.channel_free, dtype=np.int64)
-        end = dsum + np.maximum(m, free[cg])
-        last[:-1] = first[1:]
-        free[cg[last]] = end[last]
-        self.channel_free = free.tolist()
-        self.open_row = rows.reshape(c.channels, c.banks).tolist()
-        hits = int(hit.sum())
-        secs = int(nsec.sum())
-        self.row_hits += hits
-        self.row_misses += n - hits
-        self.transactions += n
-        self.sectors += secs
-        self.bytes_moved += secs * c.sector_bytes
-        self.busy_cycles += int(d.sum())
-
-    def _serve(self, lines, sectors, first_arrival: int) -> int:
         c = self.config
         il, nch, rowb, nb = c.interleave_bytes, c.channels, c.row_bytes, c.banks
         sb, bpc, miss_cycles = c.sector_bytes, c.bytes_per_cycle, c.row_miss_cycles

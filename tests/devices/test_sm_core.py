@@ -527,25 +527,3 @@ def test_coalescing_a_list_is_coalescing_an_array(addresses, sizes):
     from devices.sm.memory import coalesce, coalesce_lists
     lines, sectors = coalesce(np.array(addresses), *sizes)
     assert coalesce_lists(addresses, *sizes) == (lines.tolist(), sectors.tolist())
-
-
-@settings(max_examples=60, deadline=None)
-@given(st.lists(st.tuples(st.lists(st.tuples(st.integers(0, 4095), st.integers(1, 4)), min_size=1, max_size=32),
-                          st.integers(0, 3000), st.booleans()), min_size=1, max_size=12),
-       st.sampled_from([DRAMConfig(), SMALL.dram, DRAMConfig(channels=3, banks=2, row_bytes=512)]))
-def test_stores_served_later_take_the_cycles_of_serving_them_at_once(accesses, cfg):
-    # a store's transactions are queued (DRAM.serve_later) and served together when a load,
-    # the counters or settle() next look at the channels: the same channel and row state,
-    # the same load answers and counters as serving every access when it comes
-    from devices.sm.memory import DRAM
-    now, later = DRAM(1 << 20, cfg), DRAM(1 << 20, cfg)
-    for access, t, is_store in accesses * 4:                 # enough for the numpy path
-        lines = sorted({a * cfg.line_bytes for a, _ in access})
-        sectors = [dict(access)[a // cfg.line_bytes] for a in lines]
-        a = now.serve(lines, sectors, t)
-        if is_store:
-            later.serve_later(lines, sectors, t)
-        else:
-            assert later.serve(lines, sectors, t) == a
-    assert later.counters() == now.counters()
-    assert (later.channel_free, later.open_row) == (now.channel_free, now.open_row)
