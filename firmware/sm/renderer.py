@@ -8,12 +8,14 @@ numpy on the controller:
 
 1. *binning* (here, on the controller, vectorised): each beam-on motion becomes a 32-byte work
    item -- end points through the viewport in frame-buffer pixels, whether its first pixel is
-   the last vector's end (joined: written once), its colour, its line-style pattern and the
-   pattern's phase at its first pixel (the phase runs on along joined vectors of one run of
-   equal attributes, as on the raster device);
+   the last vector's end (joined: written once), its colour, and its line-style pattern
+   repeated to 32 bits and turned to the phase of its first pixel (the phase runs on along
+   joined vectors of one run of equal attributes, as on the raster device), so that pixel i
+   of the vector takes bit i mod 32;
 2. the work items are written into DRAM after the two frame buffers;
 3. ``line.asm`` is launched with one thread per vector (128 per block): each thread walks its
-   vector with Bresenham's algorithm and writes its pixels with STB.
+   vector with Bresenham's algorithm and writes its pixels with STB.  (``start_stepped`` /
+   ``step_cycle``: the same re-render with its kernel run one SM cycle at a time.)
 
 Coverage is the raster device's pixel for pixel.  Where they differ: pixels that several
 vectors of *different colours* cover take the colour of whichever thread stored last (on
