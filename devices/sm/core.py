@@ -487,7 +487,7 @@ class SM:
         vmask, vfull = self.vmask, self.vfull
         # the warps with values to compute below ``target``: slots, from where, to where; they
         # run together, each from where it joins until its segment (or ``target``) ends
-        ks = np.flatnonzero((vpc < vlim) & (vpc < target))
+        ks = ((vpc < vlim) & (vpc < target)).nonzero()[0]
         frm = vpc[ks]
         to = np.minimum(vlim[ks], target)
         points = sorted(set(frm.tolist()) | set(to.tolist()))
@@ -883,7 +883,7 @@ class SM:
         return m
 
     def _mask_int(self, b: np.ndarray) -> int:
-        return int(self.lane_bits[b].sum())
+        return int.from_bytes(np.packbits(b, bitorder="little").tobytes(), "little")
 
     # control
     def _guard_mask(self, w, ins, m: int) -> int:
@@ -965,7 +965,7 @@ class SM:
             self._catch_up(w)
             lanes = slice(None)
         else:
-            lanes = np.flatnonzero(self._lanes(w, ins, top[2]))
+            lanes = self._lanes(w, ins, top[2]).nonzero()[0]
         addr = self.R[d.ra, w.slot, lanes].astype(np.int64)
         addr += d.imm
         addr &= 0xFFFFFFFF
@@ -990,7 +990,7 @@ class SM:
             if ins.guarded:
                 g = self.P[d.guard, w.slot]
                 b = b & (~g if d.negate else g)
-            lanes = np.flatnonzero(b)
+            lanes = b.nonzero()[0]
             if not lanes.size:
                 return None, None, []
         addr = self.R[d.ra, w.slot, lanes].astype(np.int64)
@@ -1041,7 +1041,7 @@ class SM:
     def _do_STB(self, w, ins, t, s, top):
         lanes, addr, lst = self._global_addresses(w, ins, top, 1)
         if lst:
-            self.dram.bytes[addr] = self.R[ins.d.rd, w.slot, lanes].astype(np.uint8)
+            self.dram.bytes[addr] = self.R[ins.d.rd, w.slot, lanes]      # the low byte (an unsafe cast)
             self.bytes_stored += len(lst)
             self.dram.memory.touch()
         self._global(w, ins, t, s, top, lst, False)
