@@ -27,11 +27,18 @@ greedy-then-oldest (``gto``) keeps issuing the same warp until it stalls, then t
 ready one.  A result is ready ``ii - 1 + latency`` cycles after issue (the last lane group
 enters the pipeline ``ii - 1`` cycles after the first).
 
-Execution (values) happens at issue, in issue order; register-only instructions are
-*deferred* and executed later in one numpy operation for every warp that issued the same
-PC (the timing never depends on their values: registers are private to a warp).  Anything
-that needs values -- memory addresses, a guarded branch or EXIT, the clock -- first runs
-everything deferred.  ``devices.sm.reference`` is the scalar executor that checks this.
+Values and timing are separate.  Instructions that touch memory, branch, exit, wait at a
+barrier or read the clock execute at issue, in issue order.  Register-only instructions do not
+execute when they issue: their values depend only on the warp's own registers, so they are
+computed when something needs them -- an address, a guard, a stored word, the end of the warp's
+straight-line *segment* (``SM._catch_up``) -- and then for every warp whose segment covers the
+same instruction, in one numpy operation over a (warps x lanes) slice of the register file.
+A segment may be computed before its instructions issue (its path and lanes cannot change
+until the warp issues the instruction that ends it), never after that instruction: mid-run a
+warp's registers may already hold results its timing has not issued yet; they are exact at
+every instruction that reads them and when the warp ends.  The
+timing never depends on these values; ``devices.sm.reference`` is the scalar executor that
+checks them, and the tests keep the cycles the executor gave before it ran values ahead.
 
 Cycles are counted only where something changes: when no warp can issue, the SM jumps to
 the next cycle at which one can, and the skipped cycles are counted as stalls by reason.
@@ -39,13 +46,14 @@ the next cycle at which one can, and the skipped cycles are counted as stalls by
 from __future__ import annotations
 
 from bisect import bisect_left
-from operator import itemgetter
+from functools import reduce
+from operator import or_
 
 import numpy as np
 
 from devices.sm.config import SMConfig
 from devices.sm.isa import N_PREDS, N_REGS, NO_RECONVERGE, PT, SIMT_ISA, SPECIAL_REGISTERS, UNSIGNED
-from devices.sm.memory import DRAM, SMMemoryFault, bank_conflict_degree, coalesce
+from devices.sm.memory import DRAM, SMMemoryFault, bank_conflict_degree, coalesce_lists
 
 ALU, SFU, LSU, SHM, CTRL = range(5)
 UNITS = ("ALU", "SFU", "LSU", "SHM", "CTRL")
@@ -113,7 +121,7 @@ class Ins:
     """One decoded instruction with everything the issue logic needs, built once per kernel."""
 
     __slots__ = ("pc", "d", "mnem", "unit", "ii", "latency", "srcs", "deps", "dsts", "batch", "guarded",
-                 "run", "kind", "rdelay", "outside")
+                 "run", "kind", "rdelay", "outside", "stop")
 
     def __init__(self, pc: int, word: int, cfg: SMConfig):
         d = SIMT_ISA.decode(int(word))
@@ -265,13 +273,21 @@ def _make_runner(ins: Ins):
 
 
 def decode_kernel(words, cfg: SMConfig) -> list[Ins]:
-    return [Ins(pc, w, cfg) for pc, w in enumerate(words)]
+    """The kernel's instructions; each knows ``stop``: the first address at or after it that is not
+    register-only (or the kernel's end) -- how far a warp's values may run ahead of its issue."""
+    code = [Ins(pc, w, cfg) for pc, w in enumerate(words)]
+    stop = len(code)
+    for ins in reversed(code):
+        if not ins.batch:
+            stop = ins.pc
+        ins.stop = stop
+    return code
 
 
 # ====================================================================== warps and blocks
 class Warp:
     __slots__ = ("slot", "block", "wid", "age", "stack", "reg_ready", "reg_unit", "ready", "ins", "mask",
-                 "at_barrier", "done", "last_pending", "full", "issued", "done_cycle", "sched", "li")
+                 "at_barrier", "done", "full", "issued", "done_cycle", "sched", "li")
 
     def __init__(self, slot, block, wid, age, mask, sched):
         self.slot, self.block, self.wid, self.age = slot, block, wid, age
@@ -284,7 +300,6 @@ class Warp:
         self.full = mask
         self.at_barrier = False
         self.done = False
-        self.last_pending = -1
         self.issued = 0
         self.done_cycle = 0
         self.sched = sched
@@ -341,7 +356,13 @@ class SM:
         self.gto_last: list[Warp | None] = [None] * ns
         self.gto = c.policy == "gto"
         self.code: list[Ins] = []
-        self.pending: list = []
+        # value run-ahead (see ``_catch_up``): per slot, the next instruction whose values are not
+        # yet computed, the end of the straight-line segment they may run to, its lanes
+        self.vpc = np.zeros(W, dtype=np.int64)
+        self.vlim = np.zeros(W, dtype=np.int64)
+        self.vmask = np.zeros((W, L), dtype=bool)
+        self.vfull = np.zeros(W, dtype=bool)
+        self._vmask_int = [0] * W                  # vmask's rows as lane masks
         self.cycle = 0
         self.next_cycle = 0
         self.age = 0
@@ -400,7 +421,6 @@ class SM:
 
     def launch_block(self, launch, index: int, cycle: int) -> Block:
         """Make block ``index`` of ``launch`` resident from ``cycle``: fresh registers, new warps."""
-        self.flush()
         L = self.warp_size
         nthreads = launch.block_threads
         nwarps = -(-nthreads // L)
@@ -418,6 +438,7 @@ class SM:
             self.slot_ctaid[slot] = index
             self.slot_ntid[slot] = nthreads
             self.slot_nctaid[slot] = launch.grid
+            self.vpc[slot] = self.vlim[slot] = 0
             self.warps[slot] = w
             self._live_dirty = True
             b.warps.append(w)
@@ -436,43 +457,76 @@ class SM:
         return a
 
     def flush(self) -> None:
-        """Execute every deferred instruction: one numpy operation per PC over its warps."""
-        p = self.pending
-        if not p:
+        """Compute every value the resident warps' straight-line segments have left to compute."""
+        for w in self.warps:
+            if w is not None and not w.done:
+                self._catch_up(w)
+
+    def _catch_up(self, w: Warp) -> None:
+        """Compute ``w``'s register values up to its segment's end, and those of every other warp
+        whose segment covers the same addresses on the way: one numpy operation per address over
+        all the warps there.
+
+        Register-only instructions (``Ins.batch``) are not executed when they issue: their values
+        depend only on the warp's own registers, which nothing else writes, so they can be computed
+        later -- or earlier: a warp's *segment* is the straight line from its current pc to the next
+        instruction that is not register-only (a load, store, branch, exit, barrier, clock read) or
+        to its SIMT stack entry's reconvergence point, whichever comes first; until the warp issues
+        that instruction or reaches that point its path and its active lanes cannot change, so its
+        values may be computed for the whole segment at any time, even before the timing model
+        issues them.  They are computed when they are needed -- an instruction that reads values
+        (an address, a guard of a branch or exit, a stored word) or the end of the segment -- and then
+        for every warp at once.  The timing never depends on them.
+        """
+        s = w.slot
+        vpc, vlim = self.vpc, self.vlim
+        target = int(vlim[s])
+        if vpc[s] >= target:
             return
-        self.pending = []
-        if len(p) > 1:
-            p.sort(key=itemgetter(0))
         code = self.code
-        n = len(p)
-        i = 0
-        while i < n:
-            pc = p[i][0]
-            j = i + 1
-            while j < n and p[j][0] == pc:
-                j += 1
-            if j - i == 1:
-                _, w, m = p[i]
-                w.last_pending = -1
-                s = w.slot
-                sel = slice(s, s + 1)
-                mask = None if m == self.full_mask else self._bool_mask(m)[None, :]
-            else:
-                group = sorted(p[i:j], key=lambda e: e[1].slot)
-                slots = [e[1].slot for e in group]
-                full = self.full_mask
-                allfull = True
-                for e in group:
-                    e[1].last_pending = -1
-                    if e[2] != full:
-                        allfull = False
-                if slots[-1] - slots[0] == len(slots) - 1:
-                    sel = slice(slots[0], slots[-1] + 1)
-                else:
-                    sel = np.asarray(slots, dtype=np.intp)
-                mask = None if allfull else np.stack([self._bool_mask(e[2]) for e in group])
-            code[pc].run(self, sel, mask)
-            i = j
+        vmask, vfull = self.vmask, self.vfull
+        # the warps with values to compute below ``target``: slots, from where, to where; they
+        # run together, each from where it joins until its segment (or ``target``) ends
+        ks = ((vpc < vlim) & (vpc < target)).nonzero()[0]
+        frm = vpc[ks]
+        to = np.minimum(vlim[ks], target)
+        points = sorted(set(frm.tolist()) | set(to.tolist()))
+        for a, b in zip(points, points[1:]):
+            # [a, b): the same warps throughout
+            g = ks[(frm <= a) & (to > a)]
+            if not g.size:
+                continue
+            lo, hi = int(g[0]), int(g[-1]) + 1
+            idx = slice(lo, hi)             # numpy is much faster on a slice than on gathered rows
+            if hi - lo == g.size:
+                mask = None if vfull[idx].all() else vmask[idx]
+            else:                           # the slots between that are not running: masked off
+                mask = np.zeros((hi - lo, self.warp_size), dtype=bool)
+                mask[g - lo] = vmask[g]
+            for q in range(a, b):
+                run = code[q].run
+                if run is not None:
+                    run(self, idx, mask)
+        vpc[ks] = to
+
+    def _segment(self, w: Warp) -> None:
+        """``w``'s stack top changed: finish the old segment's values, start the new one."""
+        s = w.slot
+        if self.vpc[s] < self.vlim[s]:
+            self._catch_up(w)
+        if not w.stack:
+            self.vpc[s] = self.vlim[s] = 0
+            return
+        pc, r, m = w.stack[-1]
+        lim = self.code[pc].stop if 0 <= pc < len(self.code) else pc
+        if pc <= r < lim:
+            lim = r
+        self.vpc[s] = pc
+        self.vlim[s] = lim
+        if lim > pc and self._vmask_int[s] != m:
+            self._vmask_int[s] = m
+            self.vfull[s] = m == self.full_mask
+            self.vmask[s] = self._bool_mask(m)
 
     # ------------------------------------------------------------ one cycle
     def step(self, t: int) -> int | None:
@@ -528,7 +582,7 @@ class SM:
                     ul.append(w.ins.unit)
         self._live_dirty = False
 
-    def advance(self, t: int, limit: int) -> int | None:
+    def advance(self, t: int, limit: int, horizon: tuple[int, int] | None = None) -> int | None:
         """Run cycle ``t`` and the cycles after it while they touch nothing outside this SM.
 
         The same cycles as calling ``step`` for each of them: ``t`` is this SM's turn in the
@@ -538,6 +592,9 @@ class SM:
         SM does can change this SM's state (blocks go to the SM that finished one; DRAM
         answers are fixed at issue), so running those cycles before the other SMs catch up
         changes nothing; the first cycle that reaches outside is returned for its turn.
+        ``horizon``: (cycle, SM) of the other SMs' earliest next turn, if known: an instruction
+        that reaches outside runs here too while it comes before that turn in the global order
+        (nothing the other SMs do can come earlier).
         Returns the next cycle to run (None: idle); stops after ``limit``.
         """
         if len(self.sched_slots) != 1:
@@ -556,16 +613,20 @@ class SM:
         issued_n = thr = busy = 0
         first = True
         last = t
+        hz_t, hz_sm = horizon if horizon is not None else (INF, 0)
+        if self._live_dirty:
+            self._refresh_live()
+        lw, rl, ul, lp = self._live_w[0], self._live_ready[0], self._live_unit[0], self._live_pos[0]
+        n = len(lw)
+        k = bisect_left(lp, self.rr_next[0])
         try:
             while True:
                 if not first and t > limit:
                     return t
                 if self._live_dirty:
-                    self._refresh_live()
-                lw = self._live_w[0]
-                rl = self._live_ready[0]
-                ul = self._live_unit[0]
-                n = len(lw)
+                    self._refresh_live()        # the same lists, refilled
+                    n = len(lw)
+                    k = bisect_left(lp, self.rr_next[0])
                 w = None
                 if gto:
                     g = gto_last[0]
@@ -580,28 +641,27 @@ class SM:
                                     age = x.age
                                     w = x
                 elif n:
-                    lp = self._live_pos[0]
-                    k = bisect_left(lp, self.rr_next[0])
+                    # loose round-robin: the first ready warp from the one after the last issued
                     for i in range(k, n):
                         if rl[i] <= t and uf[ul[i]] <= t:
                             w = lw[i]
-                            wpos = lp[i]
                             break
                     else:
                         for i in range(k):
                             if rl[i] <= t and uf[ul[i]] <= t:
                                 w = lw[i]
-                                wpos = lp[i]
                                 break
                 if w is not None:
                     ins = w.ins
-                    if ins.outside and not first:
+                    if ins.outside and not first and (t > hz_t or (t == hz_t and sm_id > hz_sm)):
                         return t
                     last = t
                     if gto:
                         gto_last[0] = w
                     else:
-                        self.rr_next[0] = wpos + 1 if wpos + 1 < nslots else 0
+                        wpos = lp[i] + 1
+                        self.rr_next[0] = wpos if wpos < nslots else 0
+                        k = i + 1                   # = bisect_left(lp, rr_next): positions ascend
                     top = w.stack[-1]
                     pc = top[0]
                     mask = top[2]
@@ -612,11 +672,6 @@ class SM:
                     if trace is not None:
                         trace.append((t, sm_id, w.block.index, w.wid, pc, mask))
                     if ins.batch:
-                        if ins.run is not None:
-                            if pc <= w.last_pending or len(self.pending) > 8192:
-                                self.flush()
-                            self.pending.append((pc, w, mask))
-                            w.last_pending = pc
                         unit = ins.unit
                         uf[unit] = t + ins.ii
                         ready = t + ins.rdelay
@@ -627,7 +682,7 @@ class SM:
                         pc += 1
                         top[0] = pc
                         if pc == top[1] or pc >= ncode:
-                            self._prepare(w, t)
+                            self._prepare(w, t, True)
                         else:
                             ins = code[pc]
                             w.ins = ins
@@ -642,7 +697,7 @@ class SM:
                         self.cycle = t
                         getattr(self, ins.kind)(w, ins, t, 0, top)
                         if not w.done:
-                            self._prepare(w, t)
+                            self._prepare(w, t, True)
                         if not self.blocks:
                             return None
                         if not self._live_dirty:
@@ -776,31 +831,32 @@ class SM:
         if self.trace is not None:
             self.trace.append((t, self.sm_id, w.block.index, w.wid, pc, mask))
         if ins.batch:
-            if ins.run is not None:
-                if pc <= w.last_pending or len(self.pending) > 8192:
-                    self.flush()
-                self.pending.append((pc, w, mask))
-                w.last_pending = pc
             self.unit_free[s][ins.unit] = t + ins.ii
             ready = t + ins.ii - 1 + ins.latency
             for r in ins.dsts:
                 w.reg_ready[r] = ready
                 w.reg_unit[r] = ins.unit
             top[0] = pc + 1
+            changed = False
         else:
             getattr(self, ins.kind)(w, ins, t, s, top)
+            changed = True
         if not w.done:
-            self._prepare(w, t)
+            self._prepare(w, t, changed)
 
-    def _prepare(self, w: Warp, t: int) -> None:
-        """Pop finished stack entries; find the warp's next instruction and when it may issue."""
+    def _prepare(self, w: Warp, t: int, changed: bool = True) -> None:
+        """Pop finished stack entries; find the warp's next instruction and when it may issue.
+        ``changed``: the stack top changed (a new value segment starts)."""
         st = w.stack
         while st:
             top = st[-1]
             if top[2] == 0 or (top[0] == top[1] and top[1] >= 0):
                 st.pop()
+                changed = True
                 continue
             break
+        if changed:
+            self._segment(w)
         if not st:
             self._warp_done(w, t)
             return
@@ -818,8 +874,8 @@ class SM:
         w.ready = ready
 
     def _lanes(self, w: Warp, ins: Ins, mask: int) -> np.ndarray:
-        """Bool lane mask: active and guard true (deferred work run first)."""
-        self.flush()
+        """Bool lane mask: active and guard true (the warp's values computed first)."""
+        self._catch_up(w)
         m = self._bool_mask(mask)
         if ins.guarded:
             g = self.P[ins.d.guard, w.slot]
@@ -827,9 +883,23 @@ class SM:
         return m
 
     def _mask_int(self, b: np.ndarray) -> int:
-        return int(self.lane_bits[b].sum())
+        return int.from_bytes(np.packbits(b, bitorder="little").tobytes(), "little")
 
     # control
+    def _guard_mask(self, w, ins, m: int) -> int:
+        """The active lanes ``m`` whose guard is true, as a lane mask (the warp's values first)."""
+        self._catch_up(w)
+        d = ins.d
+        g = self.P[d.guard, w.slot]
+        if d.negate:
+            g = ~g
+        if m == self.full_mask:
+            if g.all():
+                return m
+            if not g.any():
+                return 0
+        return self._mask_int(g) & m
+
     def _do_BRA(self, w, ins, t, s, top):
         d = ins.d
         pc = top[0]
@@ -837,7 +907,7 @@ class SM:
             top[0] = d.target
             return
         m = top[2]
-        taken = self._mask_int(self._lanes(w, ins, m)) & m
+        taken = self._guard_mask(w, ins, m)
         if taken == m:
             top[0] = d.target
         elif taken == 0:
@@ -850,7 +920,7 @@ class SM:
 
     def _do_EXIT(self, w, ins, t, s, top):
         m = top[2]
-        ex = self._mask_int(self._lanes(w, ins, m)) & m if ins.guarded else m
+        ex = self._guard_mask(w, ins, m) if ins.guarded else m
         top[0] += 1
         for e in w.stack:
             e[2] &= ~ex
@@ -876,7 +946,6 @@ class SM:
                     x.ready = max(x.ready, t + 1)
 
     def _do_CLOCK(self, w, ins, t, s, top):
-        self.flush()
         m = self._lanes(w, ins, top[2])
         self.R[ins.d.rd, w.slot, m] = t & 0xFFFFFFFF
         self._alu_done(w, ins, t, s, top)
@@ -893,10 +962,10 @@ class SM:
         """(lanes, byte addresses) of the access: every lane (a slice) when all are active."""
         d = ins.d
         if top[2] == self.full_mask and not ins.guarded:
-            self.flush()
+            self._catch_up(w)
             lanes = slice(None)
         else:
-            lanes = np.flatnonzero(self._lanes(w, ins, top[2]))
+            lanes = self._lanes(w, ins, top[2]).nonzero()[0]
         addr = self.R[d.ra, w.slot, lanes].astype(np.int64)
         addr += d.imm
         addr &= 0xFFFFFFFF
@@ -908,10 +977,35 @@ class SM:
             raise SMMemoryFault(f"SM {self.sm_id} block {w.block.index} warp {w.wid} pc {ins.pc}: "
                                 f"{ins.mnem} at {space} byte address {int(bad):#x} (size {limit:#x})")
 
+    def _global_addresses(self, w, ins, top, size):
+        """(lanes, byte addresses, the same as a list) of a global access, checked; (None, None, [])
+        when no lane is active and guarded true."""
+        d = ins.d
+        m = top[2]
+        self._catch_up(w)
+        if m == self.full_mask and not ins.guarded:
+            lanes = slice(None)
+        else:
+            b = self._bool_mask(m)
+            if ins.guarded:
+                g = self.P[d.guard, w.slot]
+                b = b & (~g if d.negate else g)
+            lanes = b.nonzero()[0]
+            if not lanes.size:
+                return None, None, []
+        addr = self.R[d.ra, w.slot, lanes].astype(np.int64)
+        if d.imm:
+            addr += d.imm
+            addr &= 0xFFFFFFFF
+        lst = addr.tolist()
+        if max(lst) + size > self.dram.size or (size > 1 and reduce(or_, lst) & (size - 1)):
+            self._check(w, ins, addr, size, self.dram.size, "global")
+        return lanes, addr, lst
+
     def _global(self, w, ins, t, s, top, addr, writes_reg):
         c = self.config.dram
-        lines, sectors = coalesce(addr, c.line_bytes, c.sector_bytes)
-        n = int(lines.size)
+        lines, sectors = coalesce_lists(addr, c.line_bytes, c.sector_bytes) if addr else ([], [])
+        n = len(lines)
         self.global_requests += 1
         self.global_transactions += n
         lat = self.config.lsu_latency
@@ -929,26 +1023,28 @@ class SM:
         top[0] += 1
 
     def _do_LDG(self, w, ins, t, s, top):
-        lanes, addr = self._addresses(w, ins, top, 4)
-        self._check(w, ins, addr, 4, self.dram.size, "global")
-        self.R[ins.d.rd, w.slot, lanes] = self.dram.words[addr >> 2]
-        self._global(w, ins, t, s, top, addr, True)
+        lanes, addr, lst = self._global_addresses(w, ins, top, 4)
+        if lst:
+            addr >>= 2
+            self.R[ins.d.rd, w.slot, lanes] = self.dram.words[addr]
+        self._global(w, ins, t, s, top, lst, True)
 
     def _do_STG(self, w, ins, t, s, top):
-        lanes, addr = self._addresses(w, ins, top, 4)
-        self._check(w, ins, addr, 4, self.dram.size, "global")
-        self.dram.words[addr >> 2] = self.R[ins.d.rd, w.slot, lanes]
-        self.dram.memory.touch()
-        self.bytes_stored += 4 * int(addr.size)
-        self._global(w, ins, t, s, top, addr, False)
+        lanes, addr, lst = self._global_addresses(w, ins, top, 4)
+        if lst:
+            addr >>= 2
+            self.dram.words[addr] = self.R[ins.d.rd, w.slot, lanes]
+            self.dram.memory.touch()
+            self.bytes_stored += 4 * len(lst)
+        self._global(w, ins, t, s, top, lst, False)
 
     def _do_STB(self, w, ins, t, s, top):
-        lanes, addr = self._addresses(w, ins, top, 1)
-        self._check(w, ins, addr, 1, self.dram.size, "global")
-        self.dram.bytes[addr] = (self.R[ins.d.rd, w.slot, lanes] & 0xFF).astype(np.uint8)
-        self.bytes_stored += int(addr.size)
-        self.dram.memory.touch()
-        self._global(w, ins, t, s, top, addr, False)
+        lanes, addr, lst = self._global_addresses(w, ins, top, 1)
+        if lst:
+            self.dram.bytes[addr] = self.R[ins.d.rd, w.slot, lanes]      # the low byte (an unsafe cast)
+            self.bytes_stored += len(lst)
+            self.dram.memory.touch()
+        self._global(w, ins, t, s, top, lst, False)
 
     def _shared(self, w, ins, t, s, top, addr, writes_reg):
         deg = bank_conflict_degree(addr >> 2, self.config.shared_banks)
@@ -981,6 +1077,7 @@ class SM:
     def _warp_done(self, w: Warp, t: int) -> None:
         if w.done:
             return
+        self._segment(w)                    # its last values (the registers stay for inspection)
         w.done = True
         self._live_dirty = True
         w.ready = INF                       # never selected again (its slot frees with its block)
@@ -992,7 +1089,6 @@ class SM:
         if self.gto_last[w.sched] is w:
             self.gto_last[w.sched] = None
         if b.live == 0:
-            self.flush()
             for x in b.warps:
                 self.warps[x.slot] = None
             self.blocks.remove(b)
