@@ -119,6 +119,7 @@ MESSAGES: dict[int, str] = {
     901: "Segment transformation is outside the range the display processor's matrix can hold",
     902: "Intensity level is outside the range 0..7",
     903: "Argument is not of the kind GKS expects (an integer, a finite real, a 2 x 3 matrix, a string)",
+    904: "The workstation's 3-D pipeline cannot perform the specified per-fragment operation",
     # ISO 8651 (the language bindings) numbers their own errors from 2000
     2000: "Enumeration type out of range",
 }

@@ -1,6 +1,6 @@
 """3-D output in the host library (issue 13): GKS-3D-like calls over the wire, and a Wavefront OBJ loader.
 
-The calls are the function table's 3-D entries (``firmware.protocol.functions``, ids 200..206),
+The calls are the function table's 3-D entries (``firmware.protocol.functions``, ids 200..211),
 checked by the same rules on the host before they are sent::
 
     g.set_view_matrix(1, look_at((3, 2, 4), (0, 0, 0)))
@@ -27,14 +27,14 @@ import numpy as np
 from firmware import protocol as P
 from firmware.gks_errors import GKSError
 from firmware.protocol.functions import (  # noqa: F401  (re-exported: gks.PERSPECTIVE ...)
-    HIDDEN_SURFACE_NAMES, LIGHT_AMBIENT, LIGHT_DISTANT, LIGHT_OFF, LIGHT_POINT, MAX_LIGHTS, PARALLEL,
-    PERSPECTIVE, SHADING_NAMES,
+    COMPARISON_NAMES, HIDDEN_SURFACE_NAMES, LIGHT_AMBIENT, LIGHT_DISTANT, LIGHT_OFF, LIGHT_POINT, MAX_LIGHTS,
+    PARALLEL, PERSPECTIVE, SHADING_NAMES, STENCIL_OP_NAMES,
 )
 
 F = P.FunctionId
 # bytes of one face in a part, at worst: 3 new vertices and their normals (12 bytes each),
-# its index triple (12) and its colour (3); the counts and the function id besides
-_WORST_FACE_BYTES = 3 * (12 + 12) + 12 + 3
+# its index triple (12) and its colour (4 with alpha); the counts and the function id besides
+_WORST_FACE_BYTES = 3 * (12 + 12) + 12 + 4
 FACES_PER_PART = (P.MAX_PAYLOAD - 16) // _WORST_FACE_BYTES
 PROJECTIONS = {"parallel": PARALLEL, "perspective": PERSPECTIVE}
 LIGHT_KINDS = {"off": LIGHT_OFF, "ambient": LIGHT_AMBIENT, "point": LIGHT_POINT, "distant": LIGHT_DISTANT}
@@ -115,8 +115,9 @@ def _colour_bytes(fn: str, colours, n_faces: int) -> bytes:
         c = np.asarray(colours, dtype=np.float64)
     except (TypeError, ValueError):
         raise GKSError(91, fn, "colours must be one RGB or one RGB per face, components in [0, 1]") from None
-    if c.shape not in ((3,), (n_faces, 3)):
-        raise GKSError(91, fn, f"colours of shape {c.shape}: give one RGB (3,) or one per face ({n_faces}, 3)")
+    if c.shape not in ((3,), (4,), (n_faces, 3), (n_faces, 4)):
+        raise GKSError(91, fn, f"colours of shape {c.shape}: give one RGB (3,) or RGBA (4,), or one per face "
+                               f"({n_faces}, 3) or ({n_faces}, 4)")
     if not np.isfinite(c).all() or c.min() < 0 or c.max() > 1:
         raise GKSError(96, fn, "colour components must lie in [0, 1]")
     return np.rint(c * 255).astype(np.uint8).tobytes()
@@ -198,7 +199,8 @@ class ThreeD:
     def mesh(self, vertices, faces, colours=None) -> None:
         """MESH: triangles ``faces`` (F, 3) into ``vertices`` (V, 3, world coordinates), each
         numbered clockwise as seen from outside; ``colours``: None (grey), one RGB or one RGB
-        per face, components in [0, 1] (sent as bytes).  To the active workstations, into the
+        per face, components in [0, 1] (sent as bytes), or RGBA: the alpha that the gpu board's
+        alpha test and blend read (``set_alpha_test``, ``set_blend``; the controller draws opaque).  To the active workstations, into the
         open segment.  A degenerate mesh (fewer than 3 vertices, no faces, an index naming no
         vertex, a face of zero area) is GKS error 100 and nothing is sent."""
         fn = F.MESH.title
@@ -224,11 +226,67 @@ class ThreeD:
 
     polyhedron = mesh
 
+    # ------------------------------------------------------------------ per-fragment operations
+    # OpenGL's, in its order (scissor, alpha, stencil, depth, blend), performed by the gpu board's
+    # fragment kernel.  Another workstation (and the gpu under Warnock's method, which runs on its
+    # controller) accepts only their defaults: anything else is GKS error 904, reported by the
+    # workstation (raised at the next call that waits for it), and nothing changes.
+    def _func(self, fn: str, func, what: str) -> int:
+        return self._choice(fn, func, COMPARISON_NAMES, what)
+
+    def set_scissor(self, ws_id: int, box=None) -> None:
+        """SET SCISSOR: only fragments inside ``box`` (x0, y0, x1, y1) of the 3-D picture's unit
+        square ((0, 0) its bottom left, (1, 1) its top right: NDC when the workstation window is
+        the unit square) are drawn; None switches the scissor test off.  51 unless x0 < x1,
+        y0 < y1 and every corner in [0, 1]."""
+        fn = F.SET_SCISSOR.title
+        if box is None:
+            self._ws_call(F.SET_SCISSOR, ws_id, 0, 0.0, 0.0, 1.0, 1.0)
+            return
+        b = [self._num(fn, v, "scissor box") for v in np.asarray(box, dtype=object).reshape(-1)]
+        if len(b) != 4:
+            raise GKSError(51, fn, "give the scissor box as (x0, y0, x1, y1)")
+        self._ws_call(F.SET_SCISSOR, ws_id, 1, *b)
+
+    def set_alpha_test(self, ws_id: int, func="always", ref: float = 0.0) -> None:
+        """SET ALPHA TEST: a fragment is drawn when its alpha ``func`` ``ref`` ("never", "less",
+        "equal", "lequal", "greater", "notequal", "gequal", "always" or 0..7; "always" is off)."""
+        fn = F.SET_ALPHA_TEST.title
+        self._ws_call(F.SET_ALPHA_TEST, ws_id, self._func(fn, func, "alpha function"),
+                      self._num(fn, ref, "alpha reference"))
+
+    def set_stencil(self, ws_id: int, on: bool = True, func="always", ref: int = 0, mask: int = 0xFF,
+                    write_mask: int = 0xFF, fail="keep", depth_fail="keep", depth_pass="keep") -> None:
+        """SET STENCIL: OpenGL's stencil test (glStencilFunc ``func``, ``ref``, ``mask``;
+        glStencilMask ``write_mask``; glStencilOp ``fail``, ``depth_fail``, ``depth_pass``: "keep",
+        "zero", "replace", "incr", "decr", "invert" or 0..5) on an 8-bit stencil buffer cleared to 0
+        at each regeneration of the picture; ``on`` False switches it off."""
+        fn = F.SET_STENCIL.title
+        ints = [self._int(fn, v, w) for v, w in ((ref, "stencil reference"), (mask, "stencil mask"),
+                                                 (write_mask, "stencil write mask"))]
+        if any(not 0 <= v <= 255 for v in ints):
+            raise GKSError(2000, fn, f"stencil reference and masks {ints}: give 0..255 (8 bits)")
+        ops = [self._choice(fn, o, STENCIL_OP_NAMES, "stencil operation") for o in (fail, depth_fail, depth_pass)]
+        self._ws_call(F.SET_STENCIL, ws_id, int(bool(on)), self._func(fn, func, "stencil function"), *ints, *ops)
+
+    def set_blend(self, ws_id: int, on: bool = True) -> None:
+        """SET BLEND: colour = alpha source + (1 - alpha) destination (glBlendFunc's SRC_ALPHA,
+        ONE_MINUS_SRC_ALPHA) with each face's alpha (``mesh``'s RGBA colours); False: off."""
+        self._ws_call(F.SET_BLEND, ws_id, int(bool(on)))
+
+    def set_depth_test(self, ws_id: int, func="less", write: bool = True) -> None:
+        """SET DEPTH TEST: the Z-buffer method's depth function (as ``set_alpha_test``'s; "always"
+        draws every fragment in submission order) and whether passing fragments write their depth.
+        The BACKFACE and PAINTER methods test no depth whatever is set."""
+        fn = F.SET_DEPTH_TEST.title
+        self._ws_call(F.SET_DEPTH_TEST, ws_id, self._func(fn, func, "depth function"), int(bool(write)))
+
     def _mesh_parts(self, v: np.ndarray, f: np.ndarray, c: bytes):
         """A mesh too big for one COMMAND as MESH commands of FACES_PER_PART faces each, every part
         with its own vertices and the whole mesh's vertex normals."""
         normals = vertex_normals(v.astype(np.float64), f).astype("<f4")
-        per_face = np.frombuffer(c, dtype=np.uint8).reshape(-1, 3) if c else None
+        width = 4 if len(c) in (4, 4 * len(f)) else 3
+        per_face = np.frombuffer(c, dtype=np.uint8).reshape(-1, width) if c else None
         for a in range(0, len(f), FACES_PER_PART):
             part = f[a:a + FACES_PER_PART]
             used, local = np.unique(part, return_inverse=True)

@@ -43,33 +43,63 @@ from firmware.pipeline3d import DistantLight, Lighting, Material, Mesh, PointLig
 from firmware.pipeline3d.hidden_line import hidden_lines
 from firmware.pipeline3d.pipeline import palette_332
 from firmware.protocol.functions import (
-    HIDDEN_SURFACE_NAMES, LIGHT_AMBIENT, LIGHT_DISTANT, LIGHT_OFF, LIGHT_POINT, PERSPECTIVE, SHADING_NAMES,
+    COMPARISON_NAMES, HIDDEN_SURFACE_NAMES, LIGHT_AMBIENT, LIGHT_DISTANT, LIGHT_OFF, LIGHT_POINT, PERSPECTIVE,
+    SHADING_NAMES, STENCIL_OP_NAMES,
 )
+from firmware.scan_convert.primitives import SCREEN_UNITS
 from firmware.scan_convert.renderer import RasterWorkstation
 from firmware.segments import UNSEGMENTED
 
 F = P.FunctionId
 DEFAULT_COLOUR = (0.8, 0.8, 0.8)          # pipeline3d.Mesh's default object colour
+NO_FRAGMENT_OPS = 904                     # Afterglow: this 3-D pipeline has no such per-fragment operation
 
 
 def decode_mesh(vertices: bytes, faces, colours: bytes, normals: bytes) -> Mesh:
-    """MESH's arguments (checked by the table's rules) -> a ``pipeline3d.Mesh``."""
+    """MESH's arguments (checked by the table's rules) -> a ``pipeline3d.Mesh``: colours RGB (3
+    bytes each) or RGBA (4), one for the mesh or one per face."""
     v = np.frombuffer(bytes(vertices), dtype="<f4").reshape(-1, 3).astype(np.float64)
     f = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
-    c = np.frombuffer(bytes(colours), dtype=np.uint8).reshape(-1, 3).astype(np.float64) / 255.0
+    width = 4 if len(colours) in (4, 4 * len(f)) else 3
+    c = np.frombuffer(bytes(colours), dtype=np.uint8).reshape(-1, width).astype(np.float64) / 255.0
     n = np.frombuffer(bytes(normals), dtype="<f4").reshape(-1, 3).astype(np.float64) if normals else None
-    return Mesh(v, f, normals=n, colours=DEFAULT_COLOUR if len(c) == 0 else (c[0] if len(c) == 1 else c))
+    rgb = DEFAULT_COLOUR if len(c) == 0 else (c[0, :3] if len(c) == 1 else c[:, :3])
+    alpha = 1.0 if width == 3 else (c[0, 3] if len(c) == 1 else c[:, 3])
+    return Mesh(v, f, normals=n, colours=rgb, alpha=alpha)
 
 
-def join_meshes(meshes: list[Mesh]) -> Mesh:
-    """Several meshes as one (their faces in order), so one hidden-surface pass sees them all."""
-    if len(meshes) == 1:
+def join_meshes(meshes: list[Mesh], screens: list | None = None) -> Mesh:
+    """Several meshes as one (their faces in order), so one hidden-surface pass sees them all;
+    ``screens``: each mesh's 2 x 3 matrix (projected NDC) or None (its segment is not moved)."""
+    screens = screens or [None] * len(meshes)
+    if len(meshes) == 1 and screens[0] is None:
         return meshes[0]
     offsets = np.cumsum([0] + [len(m.vertices) for m in meshes[:-1]])
+    screen = None
+    if any(sc is not None for sc in screens):
+        screen = np.concatenate([np.broadcast_to(IDENTITY_SCREEN if sc is None else sc, (len(m.vertices), 2, 3))
+                                 for m, sc in zip(meshes, screens)])
     return Mesh(np.concatenate([m.vertices for m in meshes]),
                 np.concatenate([m.faces + o for m, o in zip(meshes, offsets)]),
                 normals=np.concatenate([m.normals for m in meshes]),
-                colours=np.concatenate([m.colours for m in meshes]))
+                colours=np.concatenate([m.colours for m in meshes]),
+                alpha=np.concatenate([m.alpha for m in meshes]), screen=screen)
+
+
+IDENTITY_SCREEN = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+HALF_SCREEN = SCREEN_UNITS / 2.0     # the 3-D picture's NDC -1..1 spans the screen's 0..1024 units
+
+
+def screen_matrix(transform) -> np.ndarray | None:
+    """A segment transformation (2 x 3, screen units, y up) as the matrix on the 3-D picture's
+    projected NDC (x, y in -1..1 over the viewport square: u = 512 (x + 1)), None for the identity:
+    S^-1 M S, so a mesh moves on the screen as the segment's 2-D output does."""
+    m = np.asarray(transform, dtype=np.float64).reshape(2, 3)
+    if np.array_equal(m, IDENTITY_SCREEN):
+        return None
+    out = m.copy()
+    out[:, 2] = m[:, 0] + m[:, 1] - 1.0 + m[:, 2] / HALF_SCREEN
+    return out
 
 
 class ThreeD:
@@ -85,6 +115,9 @@ class ThreeD:
         self.sm_frame3d = None
         self.sm_refused3d = None                         # why the SMs did not draw the last frame
         self._sm3d = None                                # firmware.sm.pipeline3d.SMPipeline3D (gpu board)
+        # the gpu board: its fragment kernel performs the per-fragment operations (SET SCISSOR ..)
+        self.has_fragment_ops = (self._raster3d is not None
+                                 and getattr(self._raster3d.renderer, "gpu", None) is not None)
         if self._raster3d is not None:
             self._raster3d.scene3d = self._draw_meshes
         self.store.listeners.append(self._segment_event_3d)
@@ -98,7 +131,20 @@ class ThreeD:
         self.material3d = Material()
         self.shading3d = "gouraud"
         self.method3d = "zbuffer"
+        self.reset_fragment_ops()
         self._picture_changed_3d()
+
+    def reset_fragment_ops(self) -> None:
+        """OpenGL's defaults: no scissor, alpha test ALWAYS, no stencil, no blend, depth LESS with writes."""
+        self.scissor3d: tuple | None = None               # (x0, y0, x1, y1) in the picture's unit square
+        self.alpha_test3d = ("always", 0.0)
+        self.stencil3d = None                             # firmware.sm.pipeline3d.StencilTest or None
+        self.blend3d = False
+        self.depth_test3d = ("less", True)
+
+    def fragment_ops_default(self) -> bool:
+        return (self.scissor3d is None and self.alpha_test3d[0] == "always" and self.stencil3d is None
+                and not self.blend3d and self.depth_test3d == ("less", True))
 
     def configure_3d(self, view=None, projection=None, lights: dict | None = None, shading: str | None = None,
                      method: str | None = None) -> None:
@@ -120,7 +166,11 @@ class ThreeD:
     def three_d_handlers(self) -> dict:
         return {F.SET_VIEW_MATRIX: self._set_view_matrix, F.SET_PROJECTION: self._set_projection,
                 F.MESH: self._mesh, F.SET_LIGHT: self._set_light, F.SET_MATERIAL: self._set_material,
-                F.SET_SHADING: self._set_shading, F.SET_HIDDEN_SURFACE_METHOD: self._set_hidden_surface_method}
+                F.SET_SHADING: self._set_shading, F.SET_HIDDEN_SURFACE_METHOD: self._set_hidden_surface_method,
+                F.SET_SCISSOR: self._set_scissor, F.SET_ALPHA_TEST: self._set_alpha_test,
+                F.SET_STENCIL: self._set_stencil, F.SET_BLEND: self._set_blend,
+                F.SET_DEPTH_TEST: self._set_depth_test,
+                F.SET_COLOUR_REPRESENTATION: self._set_colour_representation_3d}
 
     # ------------------------------------------------------------------ state
     def _picture_changed_3d(self) -> None:
@@ -152,8 +202,79 @@ class ThreeD:
         self._picture_changed_3d()
 
     def _set_hidden_surface_method(self, ws_id: int, method: int) -> None:
-        self.method3d = HIDDEN_SURFACE_NAMES[method]
+        name = HIDDEN_SURFACE_NAMES[method]
+        if name == "warnock" and not self.fragment_ops_default():
+            raise GKSError(NO_FRAGMENT_OPS, F.SET_HIDDEN_SURFACE_METHOD.title,
+                           "Warnock's method runs on the controller, which has no per-fragment operations: "
+                           "set them back to their defaults first")
+        self.method3d = name
         self._picture_changed_3d()
+
+    # ------------------------------------------------------------------ per-fragment operations
+    def _fragment_op(self, fid, default: bool, apply) -> None:
+        """Set one per-fragment operation: only the gpu board's fragment kernel has them (and not
+        under Warnock's method, the controller's); elsewhere anything but the default is 904 and
+        nothing changes."""
+        if not default:
+            where = None
+            if not self.has_fragment_ops:
+                where = "this workstation's 3-D pictures are drawn by its controller, not a fragment kernel"
+            elif self.method3d == "warnock":
+                where = "Warnock's method runs on the controller: choose ZBUFFER, BACKFACE or PAINTER first"
+            if where is not None:
+                raise GKSError(NO_FRAGMENT_OPS, fid.title, where)
+        apply()
+        self._picture_changed_3d()
+
+    def _set_scissor(self, ws_id: int, on: int, x0, y0, x1, y1) -> None:
+        box = (float(x0), float(y0), float(x1), float(y1)) if on else None
+        self._fragment_op(F.SET_SCISSOR, box is None, lambda: setattr(self, "scissor3d", box))
+
+    def _set_alpha_test(self, ws_id: int, func: int, ref) -> None:
+        test = (COMPARISON_NAMES[func], float(ref))
+        self._fragment_op(F.SET_ALPHA_TEST, test[0] == "always", lambda: setattr(self, "alpha_test3d", test))
+
+    def _set_stencil(self, ws_id: int, on: int, func: int, ref: int, mask: int, write_mask: int, fail: int,
+                     depth_fail: int, depth_pass: int) -> None:
+        from firmware.sm.pipeline3d import StencilTest
+
+        test = StencilTest(COMPARISON_NAMES[func], ref, mask, write_mask, STENCIL_OP_NAMES[fail],
+                           STENCIL_OP_NAMES[depth_fail], STENCIL_OP_NAMES[depth_pass]) if on else None
+        self._fragment_op(F.SET_STENCIL, test is None, lambda: setattr(self, "stencil3d", test))
+
+    def _set_blend(self, ws_id: int, on: int) -> None:
+        self._fragment_op(F.SET_BLEND, not on, lambda: setattr(self, "blend3d", bool(on)))
+
+    def _set_depth_test(self, ws_id: int, func: int, write: int) -> None:
+        test = (COMPARISON_NAMES[func], bool(write))
+        self._fragment_op(F.SET_DEPTH_TEST, test == ("less", True), lambda: setattr(self, "depth_test3d", test))
+
+    def fragment_ops(self, side: int, clip_box: tuple):
+        """This workstation's per-fragment state as ``firmware.sm.pipeline3d.FragmentOps`` for a
+        picture ``side`` pixels square; ``clip_box`` (x, y, w, h): the part of it inside the buffer."""
+        from firmware.sm.pipeline3d import FragmentOps
+
+        x, y, w, h = clip_box
+        if self.scissor3d is not None:            # the unit square, y up -> pixels, row 0 at the top
+            x0, y0, x1, y1 = self.scissor3d
+            c0, c1 = int(round(x0 * side)), int(round(x1 * side))
+            r0, r1 = int(round((1.0 - y1) * side)), int(round((1.0 - y0) * side))
+            nx0, ny0 = max(x, c0), max(y, r0)
+            nx1, ny1 = min(x + w, c1), min(y + h, r1)
+            x, y, w, h = nx0, ny0, max(nx1 - nx0, 0), max(ny1 - ny0, 0)
+        ops = FragmentOps(scissor=(x, y, w, h), blend=self.blend3d, stencil=self.stencil3d,
+                          alpha_test=None if self.alpha_test3d[0] == "always" else self.alpha_test3d)
+        ops.depth_func, ops.depth_write = self.depth_test3d
+        return ops
+
+    def _set_colour_representation_3d(self, ws_id: int, index: int, r, g, b) -> None:
+        """SET COLOUR REPRESENTATION: the host's colour table as ever; while the 3-3-2 palette is
+        loaded for a 3-D picture the frame buffer's entry keeps its 3-3-2 colour, and the host's
+        colour shows when the picture goes (``_restore_palette``)."""
+        self._set_colour_representation(ws_id, index, r, g, b)
+        fb = self.description.framebuffer
+        if self._palette_loaded is not False and fb is not None:
+            fb.set_colour_representation(index, *palette_332()[index])
 
     def lighting3d(self) -> Lighting:
         """The lights as ``pipeline3d.Lighting`` (light numbers in order; the AMBIENT lights' sum is
@@ -204,26 +325,39 @@ class ThreeD:
             self.meshes.clear()
 
     # ------------------------------------------------------------------ raster regeneration
-    def visible_meshes(self) -> list[Mesh]:
-        """The meshes shown, in refresh order (the unsegmented area, then segments by priority)."""
+    def visible_meshes(self, screens: list | None = None) -> list[Mesh]:
+        """The meshes shown, in refresh order (the unsegmented area, then segments by priority);
+        ``screens``, when given, gets each one's segment transformation (``screen_matrix``)."""
         store = self.store
         shown = []
         for name, meshes in self.meshes.items():
             if name == UNSEGMENTED:
-                shown.append(((-1.0, 0), meshes))
+                shown.append(((-1.0, 0), meshes, None))
             else:
                 e = store.segment(name)
                 if e.visible:
-                    shown.append(((e.priority, e.start), meshes))
+                    shown.append(((e.priority, e.start), meshes, screen_matrix(e.transform)))
         shown.sort(key=lambda item: item[0])
-        return [m for _, meshes in shown for m in meshes]
+        if screens is not None:
+            screens[:] = [sc for _, meshes, sc in shown for _ in meshes]
+        return [m for _, meshes, _ in shown for m in meshes]
+
+    def _joined_visible(self) -> Mesh | None:
+        screens: list = []
+        meshes = self.visible_meshes(screens)
+        if not meshes:
+            return None
+        mesh = join_meshes(meshes, screens)
+        if mesh is meshes[0]:
+            mesh = Mesh(mesh.vertices, mesh.faces, normals=mesh.normals, colours=mesh.colours, alpha=mesh.alpha)
+        mesh.material = self.material3d
+        return mesh
 
     def render_meshes(self, width: int, height: int):
         """The visible meshes with this workstation's 3-D state, as a ``pipeline3d.Frame`` (None: no mesh)."""
-        meshes = self.visible_meshes()
-        if not meshes:
+        mesh = self._joined_visible()
+        if mesh is None:
             return None
-        mesh = join_meshes(meshes)
         mesh.material = self.material3d
         return render(mesh, self.view3d, self.projection3d, width, height, self.lighting3d(),
                       shading=self.shading3d, method=self.method3d)
@@ -236,23 +370,21 @@ class ThreeD:
 
     def _draw_meshes_sm(self, renderer, col0: int, row0: int, side: int) -> bool:
         """The visible meshes through the SMs into the draw buffer; False when there is none."""
-        from firmware.sm.pipeline3d import ColourTarget, FragmentOps, SMPipeline3D
+        from firmware.sm.pipeline3d import ColourTarget, SMPipeline3D
 
-        meshes = self.visible_meshes()
-        if not meshes:
+        mesh = self._joined_visible()
+        if mesh is None:
             return False
         fb = renderer.fb
         if self._sm3d is None or self._sm3d.gpu is not renderer.gpu:
             base = -(-renderer.work_base // 128) * 128
             self._sm3d = SMPipeline3D(renderer.gpu, base, renderer.gpu.dram.size - base)
-        mesh = join_meshes(meshes)
-        mesh.material = self.material3d
         # the square of the viewport inside the buffer (a viewport reaching past it is clipped
         # by the scissor: the kernels write only pixels of the buffer)
         x0, y0 = max(col0, 0), max(row0, 0)
         x1, y1 = min(col0 + side, fb.width), min(row0 + side, fb.height)
         base = fb.base_addresses[fb._buffer(None)] + row0 * fb.stride_bytes + col0
-        ops = FragmentOps(scissor=(x0 - col0, y0 - row0, x1 - x0, y1 - y0))
+        ops = self.fragment_ops(side, (x0 - col0, y0 - row0, x1 - x0, y1 - y0))
         order = "submission"
         if self.method3d != "zbuffer":
             ops.depth_func, ops.depth_write = "always", False
@@ -296,10 +428,7 @@ class ThreeD:
             frame = self.render_meshes(side_w, side_h)
         self.last_frame3d = frame
         if frame is None:
-            if self._palette_loaded is not False:     # the colour table as it was before the 3-D picture
-                for i, rgb in enumerate(self._palette_loaded):
-                    fb.set_colour_representation(i, *rgb)
-                self._palette_loaded = False
+            self._restore_palette(fb)
             return
         rows, cols = np.nonzero(frame.face >= 0)
         xs, ys = cols + col0, rows + row0
@@ -318,3 +447,13 @@ class ThreeD:
             self._palette_loaded = [fb.colour_representation(i) for i in range(fb.colour_entries)]
             for i, (r, g, b) in enumerate(palette_332()):
                 fb.set_colour_representation(i, r, g, b)
+
+    def _restore_palette(self, fb) -> None:
+        """The last mesh has gone: the colour table back to the 2-D colours -- each entry as the
+        host last set it (SET COLOUR REPRESENTATION, also while the 3-D picture was shown), else
+        as it was before the 3-3-2 palette came."""
+        if self._palette_loaded is False:
+            return
+        saved, self._palette_loaded = self._palette_loaded, False
+        for i, rgb in enumerate(saved):
+            fb.set_colour_representation(i, *self.colour_table.get(i, rgb))

@@ -42,12 +42,18 @@ GUARD_BAND_PIXELS = 2048
 class Mesh:
     """Triangles ``faces`` (F, 3) into ``vertices`` (V, 3), each numbered clockwise as seen
     from outside (the notes' convention).  ``normals``: per-vertex outward normals (V, 3), or
-    None to average the faces'.  ``colours``: per-face RGB (F, 3) in [0, 1], or one RGB."""
+    None to average the faces'.  ``colours``: per-face RGB (F, 3) in [0, 1], or one RGB.
+    ``alpha``: per-face alpha (F,) or one value (the SM's alpha test and blend; the controller's
+    pictures are opaque).  ``screen``: None, or per-vertex 2 x 3 matrices (V, 2, 3) applied to the
+    projected x, y (NDC, as ``apply_screen``) after projection and before clipping -- a 2-D segment
+    transformation of the picture."""
     vertices: np.ndarray
     faces: np.ndarray
     normals: np.ndarray | None = None
     colours: object = (0.8, 0.8, 0.8)
     material: Material = field(default_factory=Material)
+    alpha: object = 1.0
+    screen: np.ndarray | None = None
 
     def __post_init__(self):
         self.vertices = np.asarray(self.vertices, dtype=np.float64).reshape(-1, 3)
@@ -60,6 +66,23 @@ class Mesh:
             self.normals = vertex_normals(self.vertices, self.faces)
         else:
             self.normals = np.asarray(self.normals, dtype=np.float64).reshape(-1, 3)
+        self.alpha = np.broadcast_to(np.asarray(self.alpha, dtype=np.float64), (len(self.faces),)).copy()
+        if self.screen is not None:
+            self.screen = np.broadcast_to(np.asarray(self.screen, dtype=np.float64),
+                                          (len(self.vertices), 2, 3)).copy()
+
+
+def apply_screen(clip: np.ndarray, screen: np.ndarray | None) -> np.ndarray:
+    """Clip coordinates (V, 4) with each vertex's 2 x 3 matrix applied to its projected x, y:
+    x' = a x + b y + tx w, y' = c x + d y + ty w (so x'/w = a x/w + b y/w + tx in NDC).  Linear
+    in the homogeneous coordinates, so clipping and perspective division after it are exact."""
+    if screen is None:
+        return clip
+    out = clip.copy()
+    x, y, w = clip[:, 0], clip[:, 1], clip[:, 3]
+    out[:, 0] = screen[:, 0, 0] * x + screen[:, 0, 1] * y + screen[:, 0, 2] * w
+    out[:, 1] = screen[:, 1, 0] * x + screen[:, 1, 1] * y + screen[:, 1, 2] * w
+    return out
 
 
 def notes_normals(v1: np.ndarray, v2: np.ndarray, v3: np.ndarray) -> np.ndarray:
@@ -142,7 +165,7 @@ def render(mesh: Mesh, view: np.ndarray, projection: np.ndarray, width: int = 32
     # 1. per-vertex operations
     eye = mesh.vertices @ mv[:3, :3].T + mv[:3, 3]
     nrm = mesh.normals @ normal_matrix(mv).T
-    clip = np.concatenate([eye, np.ones((len(eye), 1))], axis=1) @ projection.T
+    clip = apply_screen(np.concatenate([eye, np.ones((len(eye), 1))], axis=1) @ projection.T, mesh.screen)
     counters["vertices_transformed"] = len(eye)
 
     # 2. primitive assembly, back-face culling

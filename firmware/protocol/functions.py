@@ -322,16 +322,22 @@ _f(194, "EXPORT SVG", "ws_id:h offset:i", "total_bytes:i data:y", st=_WS, rules=
 # items with that clock (emulator.gks.metafile).
 _f(191, "INQUIRE SIMULATED TIME", "ws_id:h", "seconds:i nanoseconds:i", st=_WS)
 
-# Afterglow 3-D functions, 200..209 (issue 13; GKS-3D-like, ISO 8805 names where it has them):
+# Afterglow 3-D functions, 200..219 (issue 13; GKS-3D-like, ISO 8805 names where it has them):
 # the workstation's 3-D state (view matrix, projection, lights, material, shading, hidden-surface
-# method) and MESH, an output primitive stored in the open segment.  A raster-family workstation
-# renders its meshes with firmware.pipeline3d at each regeneration; a vector one stores them as
-# hidden-line vectors (firmware.pipeline3d.hidden_line).  See docs/three_d.md.
+# method, and 207..211 the per-fragment operations of OpenGL's order: scissor, alpha test,
+# stencil, blend, depth test) and MESH, an output primitive stored in the open segment.  A
+# raster-family workstation renders its meshes with firmware.pipeline3d at each regeneration; a
+# vector one stores them as hidden-line vectors (firmware.pipeline3d.hidden_line).  The
+# per-fragment operations are the gpu board's fragment kernel's: elsewhere anything but their
+# defaults is error 904.  See docs/three_d.md.
 PARALLEL, PERSPECTIVE = 0, 1                                      # SET PROJECTION's kind
 LIGHT_OFF, LIGHT_AMBIENT, LIGHT_POINT, LIGHT_DISTANT = 0, 1, 2, 3  # SET LIGHT's kind
 MAX_LIGHTS = 8
 SHADING_NAMES = ("flat", "gouraud", "phong")                      # SET SHADING's code 0..2
 HIDDEN_SURFACE_NAMES = ("zbuffer", "backface", "painter", "warnock")   # SET HIDDEN SURFACE METHOD 0..3
+# OpenGL's comparison functions in its order (GL_NEVER 0x0200 .. GL_ALWAYS 0x0207: code 0..7)
+COMPARISON_NAMES = ("never", "less", "equal", "lequal", "greater", "notequal", "gequal", "always")
+STENCIL_OP_NAMES = ("keep", "zero", "replace", "incr", "decr", "invert")   # SET STENCIL's operations 0..5
 _M44 = " ".join(f"m{r}{c}:f" for r in range(1, 5) for c in range(1, 5))
 
 
@@ -344,7 +350,8 @@ def mesh_problem(vertices: bytes, faces, colours: bytes, normals: bytes) -> tupl
     """What is wrong with a MESH's arguments (GKS error number, detail), or None.
 
     vertices: float32 (x, y, z) triples; faces: vertex index triples (flattened), numbered
-    clockwise as seen from outside; colours: empty, one RGB (3 bytes) or one RGB per face;
+    clockwise as seen from outside; colours: empty, one RGB (3 bytes) or one RGB per face, or
+    the same as RGBA (4 bytes each: the alpha of the SM's alpha test and blend);
     normals: empty (the workstation averages the faces') or one float32 (x, y, z) per vertex.
     Degenerate: fewer than 3 vertices, no faces, an index that names no vertex, or a face of
     zero area (two corners equal, or all three on a line)."""
@@ -368,8 +375,9 @@ def mesh_problem(vertices: bytes, faces, colours: bytes, normals: bytes) -> tupl
     flat = np.flatnonzero(area2 == 0)
     if flat.size:
         return 100, f"degenerate mesh: face {int(flat[0])} {f[flat[0]].tolist()} has zero area"
-    if len(colours) not in (0, 3, 3 * len(f)):
-        return 91, f"colours: {len(colours)} bytes; give none, one RGB (3 bytes) or one per face ({3 * len(f)})"
+    if len(colours) not in (0, 3, 4, 3 * len(f), 4 * len(f)):
+        return 91, (f"colours: {len(colours)} bytes; give none, one RGB (3 bytes) or RGBA (4), or one per face "
+                    f"({3 * len(f)} or {4 * len(f)})")
     if len(normals) not in (0, 12 * len(v)):
         return 903, f"normals: {len(normals)} bytes; give none or one float32 (x, y, z) per vertex ({12 * len(v)})"
     return None
@@ -395,7 +403,7 @@ def _mesh_rule(number: int, what: str) -> R.Rule:
 
 _f(202, "MESH", "vertices:y faces:I colours:y normals:y", st=_OUT, rules=(
     _mesh_rule(903, "whole float32 vertices and normals"), _mesh_rule(100, "a mesh that is not degenerate"),
-    _mesh_rule(91, "no colour, one, or one per face")))
+    _mesh_rule(91, "no colour, one, or one per face (RGB or RGBA)")))
 _f(203, "SET LIGHT", "ws_id:h light:h kind:B x:f y:f z:f red:f green:f blue:f", st=_WS, rules=(
     _A(903, lambda ws, i, *r: not 1 <= i <= MAX_LIGHTS, f"light {{1}}: give 1..{MAX_LIGHTS}", "light 1..8"),
     _A(2000, lambda ws, i, kind, *r: not 0 <= kind <= LIGHT_DISTANT,
@@ -413,6 +421,33 @@ _f(205, "SET SHADING", "ws_id:h shading:B", st=_WS, rules=(
 _f(206, "SET HIDDEN SURFACE METHOD", "ws_id:h method:B", st=_WS, rules=(
     _A(2000, lambda ws, m: not 0 <= m < len(HIDDEN_SURFACE_NAMES),
        "hidden-surface method {1}: give 0 ZBUFFER, 1 BACKFACE, 2 PAINTER or 3 WARNOCK", "0..3"),))
+_FUNC_TEXT = "give 0 NEVER, 1 LESS, 2 EQUAL, 3 LEQUAL, 4 GREATER, 5 NOTEQUAL, 6 GEQUAL or 7 ALWAYS"
+_OP_TEXT = "give 0 KEEP, 1 ZERO, 2 REPLACE, 3 INCR, 4 DECR or 5 INVERT"
+_ON_OFF = "{1}: give 0 OFF or 1 ON"
+# the box in the 3-D picture's unit square ((0, 0) its bottom left, (1, 1) its top right)
+_f(207, "SET SCISSOR", "ws_id:h on:B x0:f y0:f x1:f y1:f", st=_WS, rules=(
+    _A(2000, lambda ws, on, *box: not 0 <= on <= 1, "scissor " + _ON_OFF, "on 0..1"),
+    _A(51, lambda ws, on, x0, y0, x1, y1: on == 1 and not (x0 < x1 and y0 < y1),
+       "scissor box ({2}, {3}) .. ({4}, {5}): give x0 < x1 and y0 < y1", "x0 < x1, y0 < y1"),
+    _A(51, lambda ws, on, *box: on == 1 and not all(0.0 <= v <= 1.0 for v in box),
+       "scissor box ({2}, {3}) .. ({4}, {5}): give corners in the picture's unit square [0, 1]",
+       "corners in [0, 1]")))
+_f(208, "SET ALPHA TEST", "ws_id:h func:B ref:f", st=_WS, rules=(
+    _A(2000, lambda ws, f, ref: not 0 <= f < len(COMPARISON_NAMES), "alpha function {1}: " + _FUNC_TEXT, "func 0..7"),
+    _A(96, lambda ws, f, ref: not 0.0 <= ref <= 1.0, "alpha reference {2}: give a value in [0, 1]",
+       "reference in [0, 1]")))
+_f(209, "SET STENCIL", "ws_id:h on:B func:B ref:B mask:B write_mask:B fail:B depth_fail:B depth_pass:B",
+   st=_WS, rules=(
+       _A(2000, lambda ws, on, *r: not 0 <= on <= 1, "stencil " + _ON_OFF, "on 0..1"),
+       _A(2000, lambda ws, on, f, *r: not 0 <= f < len(COMPARISON_NAMES), "stencil function {2}: " + _FUNC_TEXT,
+          "func 0..7"),
+       _A(2000, lambda ws, on, f, ref, m, wm, *ops: any(not 0 <= o < len(STENCIL_OP_NAMES) for o in ops),
+          "stencil operations ({6}, {7}, {8}): " + _OP_TEXT, "operations 0..5")))
+_f(210, "SET BLEND", "ws_id:h on:B", st=_WS, rules=(
+    _A(2000, lambda ws, on: not 0 <= on <= 1, "blend " + _ON_OFF, "on 0..1"),))
+_f(211, "SET DEPTH TEST", "ws_id:h func:B write:B", st=_WS, rules=(
+    _A(2000, lambda ws, f, w: not 0 <= f < len(COMPARISON_NAMES), "depth function {1}: " + _FUNC_TEXT, "func 0..7"),
+    _A(2000, lambda ws, f, w: not 0 <= w <= 1, "depth write {2}: give 0 OFF or 1 ON", "write 0..1")))
 
 # Afterglow inquiry functions, 128..191 (documented range; GKS numbers no inquiries this way).
 _f(128, "INQUIRE OPERATING STATE VALUE", "", "state:B")       # 0 GKCL, 1 GKOP, 2 WSOP, 3 WSAC, 4 SGOP

@@ -43,7 +43,7 @@ import numpy as np
 
 from firmware.pipeline3d.clip import clip_triangles, view_volume_planes
 from firmware.pipeline3d.lighting import Lighting
-from firmware.pipeline3d.pipeline import Mesh, back_faces, notes_normals
+from firmware.pipeline3d.pipeline import Mesh, apply_screen, back_faces, notes_normals
 from firmware.pipeline3d.raster import Setup, setup
 from firmware.pipeline3d.transform import DEPTH_MAX, SUBPIXEL, is_perspective, normal_matrix, viewport
 from firmware.sm.renderer import load_kernel
@@ -286,7 +286,7 @@ class SMPipeline3D:
 
         ``shading``: "flat", "gouraud" or "phong".  ``order``: "submission" (as given) or "painter" (the
         controller sorts the set-up triangles farthest first, the notes' depth sort; use it with
-        depth function "always").  ``alpha``: per-face alpha (F,) or one value (default 1).
+        depth function "always").  ``alpha``: per-face alpha (F,) or one value (default: the mesh's).
         ``cull``: the notes' back-face test (False: both sides drawn, as ``pipeline3d.render``'s).
         """
         if shading not in ("flat", "gouraud", "phong"):
@@ -325,6 +325,7 @@ class SMPipeline3D:
         vs = self.vertex_stage(mesh.vertices, mesh.normals, mv, mvp, lighting, view, mat, not persp,
                                scratch, scratch_size, counters)
         clip, eye, lit, nrm = vs[:, 0:4], vs[:, 4:7], vs[:, 7:13], vs[:, 13:16]
+        clip = apply_screen(clip, mesh.screen)          # a 2-D segment transformation, after projection
         counters["vertices_transformed"] = len(vs)
 
         # 2. primitive assembly and back-face culling on the controller
@@ -346,7 +347,7 @@ class SMPipeline3D:
             fl = self.vertex_stage(centroid, fn, mv, mvp, lighting, view, mat, not persp, scratch, scratch_size,
                                    counters)[:, 7:13] if len(face_ids) else np.zeros((0, 6))
             colours = np.repeat(np.clip(od * fl[:, 0:3] + fl[:, 3:6], 0.0, 1.0)[:, None], 3, axis=1)
-        a = np.broadcast_to(np.asarray(1.0 if alpha is None else alpha, float), (len(f),))[face_ids]
+        a = np.broadcast_to(np.asarray(mesh.alpha if alpha is None else alpha, float), (len(f),))[face_ids]
         attrs = np.concatenate([clip[f[face_ids]], colours, np.repeat(a[:, None, None], 3, axis=1),
                                 eye[f[face_ids]], nrm[f[face_ids]]], axis=2)
 
