@@ -14,7 +14,9 @@ import numpy as np
 
 from emulator.gks.clipping import _rect_inside, clip_polygon, clip_polyline
 from emulator.gks.kernel import POINTS_PER_COMMAND, SGOP, WC, WSAC, F
-from emulator.gks.wiss import IDENTITY, SEGMENT_ATTRIBUTE_FUNCTIONS, SegmentRecord, clip_and, transform_points
+from emulator.gks.wiss import (
+    IDENTITY, SEGMENT_ATTRIBUTE_FUNCTIONS, SegmentRecord, clip_and, moved_mesh, transform_points,
+)
 from firmware import protocol as P
 from firmware.gks_errors import GKSError
 
@@ -110,6 +112,9 @@ class Segments:
         window = ws.ws_window
         identity = np.array_equal(matrix, IDENTITY)
         for fid, payload, own_clip, _ in rec.items:
+            if fid == F.MESH:                          # 3-D: moved by the workstation (emulator.gks.wiss)
+                ws.send(moved_mesh(payload, matrix), fid)
+                continue
             if own_clip is None:
                 ws.send(payload, fid)
                 continue
@@ -209,7 +214,9 @@ class Segments:
                 self._replay(ws, rec, both, clip=clip)
         if target is not None:                      # the open segment now holds them too
             for fid, payload, own_clip, corners in rec.items:
-                if own_clip is None:
+                if fid == F.MESH:
+                    target.add_mesh(moved_mesh(payload, both))
+                elif own_clip is None:
                     target.add_attribute(fid, payload)
                 else:
                     moved = self._moved_payload(fid, payload, both)

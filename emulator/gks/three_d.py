@@ -35,7 +35,8 @@ F = P.FunctionId
 # bytes of one face in a part, at worst: 3 new vertices and their normals (12 bytes each),
 # its index triple (12) and its colour (4 with alpha); the counts and the function id besides
 _WORST_FACE_BYTES = 3 * (12 + 12) + 12 + 4
-FACES_PER_PART = (P.MAX_PAYLOAD - 16) // _WORST_FACE_BYTES
+FACES_PER_PART = (P.MAX_PAYLOAD - 16 - 24) // _WORST_FACE_BYTES      # 24: the 2 x 3 matrix
+IDENTITY_FLAT = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0)
 PROJECTIONS = {"parallel": PARALLEL, "perspective": PERSPECTIVE}
 LIGHT_KINDS = {"off": LIGHT_OFF, "ambient": LIGHT_AMBIENT, "point": LIGHT_POINT, "distant": LIGHT_DISTANT}
 
@@ -214,7 +215,7 @@ class ThreeD:
             raise GKSError(903, fn, "face indices must be integers")
         f = f.astype(np.int64)
         c = _colour_bytes(fn, colours, len(f))
-        args = (v.tobytes(), f.reshape(-1), c, b"")
+        args = (v.tobytes(), f.reshape(-1), c, b"", *IDENTITY_FLAT)
         wss = self._output(F.MESH, *args)        # state 5 and the table's rules on the whole mesh
         try:
             payloads = [P.encode_command(F.MESH, *args)]
@@ -223,6 +224,10 @@ class ThreeD:
         for ws in wss:
             for payload in payloads:
                 ws.send(payload, F.MESH)
+        rec = self._records.get(self._open_segment) if self._open_segment is not None else None
+        if rec is not None:                      # kept with the segment (COPY, INSERT, ASSOCIATE, regeneration)
+            for payload in payloads:
+                rec.add_mesh(payload)
 
     polyhedron = mesh
 
@@ -297,4 +302,4 @@ class ThreeD:
             else:
                 colours = per_face[a:a + FACES_PER_PART].tobytes()
             yield P.encode_command(F.MESH, v[used].tobytes(), local.reshape(-1).astype(np.int64), colours,
-                                   normals[used].tobytes())
+                                   normals[used].tobytes(), *IDENTITY_FLAT)

@@ -19,6 +19,11 @@ their clipping rectangles (``SegmentRecord``).  From that record it can
   when the WISS workstation was active while the segment was created; errors 27
   (no WISS open) and 124 (not in the WISS) are the function table's host rules.
 
+A segment's meshes (3-D output, ``emulator.gks.three_d``) are kept in its record too, as the
+MESH commands sent; a replay sends them again with the replay's 2-D matrix composed into
+MESH's own matrix (``moved_mesh``), which the workstation applies to the mesh's projected
+picture, so copied, inserted, associated and regenerated segments carry their meshes.
+
 The WISS is a workstation without a line (``WissWorkstation``): it takes the same
 calls as one, keeps nothing but which segments it holds, and answers no inquiry
 (36).
@@ -58,6 +63,11 @@ class SegmentRecord:
     def add_attribute(self, fid: int, payload: bytes) -> None:
         self.items.append((int(fid), payload, None, None))
 
+    def add_mesh(self, payload: bytes) -> None:
+        """A MESH command of the segment (a 3-D output primitive: no clipping rectangle, no 2-D
+        points; ``moved_mesh`` moves it)."""
+        self.items.append((int(F.MESH), payload, None, None))
+
     def add_primitive(self, fid: int, payload: bytes, clip: tuple, points: np.ndarray) -> None:
         if points.size == 0:
             return
@@ -79,6 +89,19 @@ class SegmentRecord:
             if q[:, 0].min() < x0 or q[:, 0].max() > x1 or q[:, 1].min() < y0 or q[:, 1].max() > y1:
                 return False
         return True
+
+
+def moved_mesh(payload: bytes, matrix: np.ndarray) -> bytes:
+    """A stored MESH command moved by ``matrix`` (2x3 NDC): its own matrix (the projected picture's
+    move, applied by the workstation) composed with it -- the mesh's 3-D data is not touched, so a
+    copied or inserted mesh moves on the screen as the segment's 2-D primitives do, unclipped (GKS
+    clipping rectangles apply to 2-D primitives; the 3-D picture is clipped by the view volume)."""
+    if np.array_equal(matrix, IDENTITY):
+        return payload
+    cmd = P.decode_command(payload)
+    own = np.vstack([np.asarray(cmd.args[4:10], dtype=np.float64).reshape(2, 3), [0.0, 0.0, 1.0]])
+    both = (np.vstack([np.asarray(matrix, dtype=np.float64), [0.0, 0.0, 1.0]]) @ own)[:2]
+    return P.encode_command(F.MESH, *cmd.args[:4], *(float(v) for v in both.reshape(-1)))
 
 
 def clip_and(a, b) -> tuple:

@@ -90,6 +90,15 @@ IDENTITY_SCREEN = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
 HALF_SCREEN = SCREEN_UNITS / 2.0     # the 3-D picture's NDC -1..1 spans the screen's 0..1024 units
 
 
+def compose(outer, inner) -> np.ndarray:
+    """2 x 3 matrices: ``inner`` first, then ``outer`` (``inner`` None: the identity)."""
+    if inner is None:
+        return np.asarray(outer, dtype=np.float64).reshape(2, 3)
+    a = np.vstack([np.asarray(outer, dtype=np.float64).reshape(2, 3), [0.0, 0.0, 1.0]])
+    b = np.vstack([np.asarray(inner, dtype=np.float64).reshape(2, 3), [0.0, 0.0, 1.0]])
+    return (a @ b)[:2]
+
+
 def screen_matrix(transform) -> np.ndarray | None:
     """A segment transformation (2 x 3, screen units, y up) as the matrix on the 3-D picture's
     projected NDC (x, y in -1..1 over the viewport square: u = 512 (x + 1)), None for the identity:
@@ -294,20 +303,27 @@ class ThreeD:
                         lights=lights)
 
     # ------------------------------------------------------------------ MESH
-    def _mesh(self, vertices: bytes, faces, colours: bytes, normals: bytes) -> None:
+    def _mesh(self, vertices: bytes, faces, colours: bytes, normals: bytes, *matrix: float) -> None:
         fn = F.MESH.title
         if self.refused_segment is not None:
             raise GKSError(301, fn, f"segment {self.refused_segment} could not be stored (segment storage full)")
-        self.store_mesh(decode_mesh(vertices, faces, colours, normals), fn)
+        mesh = decode_mesh(vertices, faces, colours, normals)
+        units = self.matrix_to_units(matrix)
+        mesh.placement = None if np.allclose(units, IDENTITY_SCREEN, rtol=0, atol=1e-9) else units
+        self.store_mesh(mesh, fn)
 
     def store_mesh(self, mesh: Mesh, fn: str = "MESH") -> None:
-        """A (checked) mesh into the open segment or the unsegmented area, as this board shows meshes."""
+        """A (checked) mesh into the open segment or the unsegmented area, as this board shows meshes
+        (``mesh.placement``: a 2 x 3 matrix in screen units that moves its projected picture first)."""
         target = self.store.open_segment if self.store.open_segment is not None else UNSEGMENTED
         if self._raster3d is not None:
             self.meshes.setdefault(target, []).append(mesh)
             self._raster3d.dirty.append("mesh")
             return
         lines = hidden_lines(mesh.vertices, mesh.faces, self.view3d, self.projection3d)
+        if mesh.placement is not None:                # moved like the segment's 2-D points (then clipped)
+            m = np.asarray(mesh.placement, dtype=np.float64)
+            lines = [p @ m[:, :2].T + m[:, 2] for p in lines]
         code = DisplayCode().set_intensity(self.intensity).set_colour(self.polyline_colour)
         for line in lines:
             code.polyline(line)
@@ -332,14 +348,14 @@ class ThreeD:
         shown = []
         for name, meshes in self.meshes.items():
             if name == UNSEGMENTED:
-                shown.append(((-1.0, 0), meshes, None))
+                shown.append(((-1.0, 0), meshes, IDENTITY_SCREEN))
             else:
                 e = store.segment(name)
                 if e.visible:
-                    shown.append(((e.priority, e.start), meshes, screen_matrix(e.transform)))
+                    shown.append(((e.priority, e.start), meshes, np.asarray(e.transform, dtype=np.float64)))
         shown.sort(key=lambda item: item[0])
         if screens is not None:
-            screens[:] = [sc for _, meshes, sc in shown for _ in meshes]
+            screens[:] = [screen_matrix(compose(segment, m.placement)) for _, meshes, segment in shown for m in meshes]
         return [m for _, meshes, _ in shown for m in meshes]
 
     def _joined_visible(self) -> Mesh | None:
@@ -349,7 +365,8 @@ class ThreeD:
             return None
         mesh = join_meshes(meshes, screens)
         if mesh is meshes[0]:
-            mesh = Mesh(mesh.vertices, mesh.faces, normals=mesh.normals, colours=mesh.colours, alpha=mesh.alpha)
+            mesh = Mesh(mesh.vertices, mesh.faces, normals=mesh.normals, colours=mesh.colours, alpha=mesh.alpha,
+                        screen=mesh.screen)
         mesh.material = self.material3d
         return mesh
 

@@ -54,6 +54,7 @@ class Mesh:
     material: Material = field(default_factory=Material)
     alpha: object = 1.0
     screen: np.ndarray | None = None
+    placement: np.ndarray | None = None   # the interpreter's: MESH's own 2 x 3 (screen units), or None
 
     def __post_init__(self):
         self.vertices = np.asarray(self.vertices, dtype=np.float64).reshape(-1, 3)

@@ -397,11 +397,16 @@ _f(201, "SET PROJECTION", "ws_id:h kind:B left:f right:f bottom:f top:f near:f f
        "near {6}: a perspective projection needs 0 < near", "0 < near (perspective)")))
 def _mesh_rule(number: int, what: str) -> R.Rule:
     """The rule that fires when ``mesh_problem`` finds a problem numbered ``number`` (one fires at most)."""
-    return R.Rule(number, lambda v, a: (mesh_problem(*a) or (0,))[0] == number,
-                  lambda v, a: mesh_problem(*a)[1], what=what)
+    return R.Rule(number, lambda v, a: (mesh_problem(*a[:4]) or (0,))[0] == number,
+                  lambda v, a: mesh_problem(*a[:4])[1], what=what)
 
 
-_f(202, "MESH", "vertices:y faces:I colours:y normals:y", st=_OUT, rules=(
+# MESH's matrix: a 2 x 3 NDC matrix (as SET SEGMENT TRANSFORMATION's) that moves the mesh's projected
+# picture before its segment's transformation -- the identity from a program; COPY and INSERT SEGMENT
+# send a stored mesh again with the matrix they move the segment's primitives by (emulator.gks.wiss)
+_f(202, "MESH", "vertices:y faces:I colours:y normals:y " + _MATRIX, st=_OUT, rules=(
+    R.Rule(903, lambda v, a: not all(np.isfinite(x) for x in a[4:]),
+           lambda v, a: "the mesh's matrix holds a value that is not finite", what="finite matrix"),
     _mesh_rule(903, "whole float32 vertices and normals"), _mesh_rule(100, "a mesh that is not degenerate"),
     _mesh_rule(91, "no colour, one, or one per face (RGB or RGBA)")))
 _f(203, "SET LIGHT", "ws_id:h light:h kind:B x:f y:f z:f red:f green:f blue:f", st=_WS, rules=(

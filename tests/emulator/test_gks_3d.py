@@ -1,6 +1,6 @@
 """3-D over the link (issue 13): a host program's mesh, camera and lights on a raster and a vector workstation.
 
-The host library sends the 3-D calls of the function table (ids 200..206) over an in-process
+The host library sends the 3-D calls of the function table (ids 200..211) over an in-process
 emu:// line; the raster workstation's frame buffer must hold exactly what
 ``firmware.pipeline3d`` renders from the same scene (the values as they travel: float32
 coordinates, 8-bit colours), and the random-scan one's segment exactly the hidden-line vectors.
@@ -203,7 +203,7 @@ def test_the_firmware_refuses_a_degenerate_mesh_too_and_stores_nothing():
     v, _ = cube()
     before = interp.store.segment_words(2).copy()
     reply = P.decode_reply(interp.execute(P.encode_command(
-        P.FunctionId.MESH, v.astype("<f4").tobytes(), np.array([0, 1, 1]), b"", b"")))
+        P.FunctionId.MESH, v.astype("<f4").tobytes(), np.array([0, 1, 1]), b"", b"", 1, 0, 0, 0, 1, 0)))
     assert reply.status == 100 and "zero area" in reply.detail
     np.testing.assert_array_equal(interp.store.segment_words(2), before)
     reply = P.decode_reply(interp.execute(P.encode_command(P.FunctionId.SET_HIDDEN_SURFACE_METHOD, 1, 9)))
