@@ -214,3 +214,35 @@ def test_a_segment_stored_again_by_the_host_keeps_its_mesh_in_place():
         assert server.consumer.interpreter.store.segment(7).transform == ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0))
     finally:
         g.emergency_close_gks()
+
+
+def test_on_a_vector_tube_an_inserted_mesh_is_its_hidden_line_vectors_moved():
+    from firmware import isa
+
+    def vectors(words):
+        out, i = [], 0
+        while i < words.size:
+            ins = isa.decode_at(words, i)
+            if ins.op.mnemonic in ("MOVE_ABS", "LINE_ABS"):
+                out.append(ins.operands)
+            i += ins.length
+        return np.array(out, dtype=np.int64)
+
+    g, machine, server = served_workstation("random-scan", "vec3d", wiss=True)
+    try:
+        _camera(g)
+        v, f = cube()
+        g.create_segment(4)
+        g.mesh(v * 0.5, f)
+        g.close_segment()
+        shift = g.evaluate_transformation_matrix((0.0, 0.0), (0.125, -0.0625), 0.0, (1.0, 1.0), gks.NDC)
+        g.create_segment(5)
+        g.insert_segment(4, shift)
+        g.close_segment()
+        g.update_workstation(1)
+        first, moved = (vectors(machine.display_file.segment_words(n)) for n in (4, 5))
+        assert len(first) >= 9 and first.shape == moved.shape
+        units = server.consumer.interpreter.matrix_to_units(shift)[:, 2]
+        np.testing.assert_allclose(moved - first, np.broadcast_to(units, first.shape), atol=1.0)
+    finally:
+        g.emergency_close_gks()
