@@ -28,8 +28,14 @@ Warnock's method has no kernel: its frames are the controller's, as on ``raster`
 ``sm_frame3d`` is the last SM frame (its cycles and counters), ``last_frame3d`` stays None then.
 
 Either way delete, rename and visibility of the segment apply as for any segment: the raster's
-meshes follow the segment store's events; the vector's are the segment's own words.  Segment
-transformations (2-D) do not move a raster's meshes (stated limitation).
+meshes follow the segment store's events; the vector's are the segment's own words.  A segment
+transformation (2-D) moves a raster's meshes as it moves the segment's 2-D output: its matrix on
+the picture's projected NDC (``screen_matrix``) is applied to the clip coordinates after
+projection (``pipeline3d.apply_screen``); MESH's own matrix (``Mesh.placement``, from COPY and
+INSERT SEGMENT) first.  SET SCISSOR .. SET DEPTH TEST (the per-fragment operations) are the gpu
+board's fragment kernel's: elsewhere, and under Warnock's method, anything but their defaults is
+error 904 and nothing changes.  The 3-3-2 palette goes when the last mesh does, each entry back
+as the host last set it (``_restore_palette``).
 """
 from __future__ import annotations
 
