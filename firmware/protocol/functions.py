@@ -395,6 +395,12 @@ _f(201, "SET PROJECTION", "ws_id:h kind:B left:f right:f bottom:f top:f near:f f
     _A(51, lambda ws, kind, l, r, b, t, n, f: not n < f, "near {6}, far {7}: give near < far", "near < far"),
     _A(51, lambda ws, kind, l, r, b, t, n, f: kind == PERSPECTIVE and not 0 < n,
        "near {6}: a perspective projection needs 0 < near", "0 < near (perspective)")))
+def _mesh_matrix_too_large(m) -> bool:
+    """Outside what a segment transformation may be (the display processor's Q3.12 entries, shifts
+    of 32 NDC and more leave every display space far behind)."""
+    return max(abs(m[0]), abs(m[1]), abs(m[3]), abs(m[4])) > 8 or max(abs(m[2]), abs(m[5])) > 32
+
+
 def _mesh_rule(number: int, what: str) -> R.Rule:
     """The rule that fires when ``mesh_problem`` finds a problem numbered ``number`` (one fires at most)."""
     return R.Rule(number, lambda v, a: (mesh_problem(*a[:4]) or (0,))[0] == number,
@@ -405,8 +411,9 @@ def _mesh_rule(number: int, what: str) -> R.Rule:
 # picture before its segment's transformation -- the identity from a program; COPY and INSERT SEGMENT
 # send a stored mesh again with the matrix they move the segment's primitives by (emulator.gks.wiss)
 _f(202, "MESH", "vertices:y faces:I colours:y normals:y " + _MATRIX, st=_OUT, rules=(
-    R.Rule(903, lambda v, a: not all(np.isfinite(x) for x in a[4:]),
-           lambda v, a: "the mesh's matrix holds a value that is not finite", what="finite matrix"),
+    R.Rule(903, lambda v, a: not all(np.isfinite(x) for x in a[4:]) or _mesh_matrix_too_large(a[4:]),
+           lambda v, a: "the mesh's matrix must be finite, its scale and rotation entries within +-8 and its "
+                        "shift within +-32 (NDC), as a segment transformation's", what="a matrix in range"),
     _mesh_rule(903, "whole float32 vertices and normals"), _mesh_rule(100, "a mesh that is not degenerate"),
     _mesh_rule(91, "no colour, one, or one per face (RGB or RGBA)")))
 _f(203, "SET LIGHT", "ws_id:h light:h kind:B x:f y:f z:f red:f green:f blue:f", st=_WS, rules=(
