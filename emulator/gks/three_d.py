@@ -25,6 +25,7 @@ from __future__ import annotations
 import numpy as np
 
 from firmware import protocol as P
+from firmware.colour import convert
 from firmware.gks_errors import GKSError
 from firmware.protocol.functions import (  # noqa: F401  (re-exported: gks.PERSPECTIVE ...)
     COMPARISON_NAMES, HIDDEN_SURFACE_NAMES, LIGHT_AMBIENT, LIGHT_DISTANT, LIGHT_OFF, LIGHT_POINT, MAX_LIGHTS,
@@ -109,7 +110,29 @@ def load_obj(path) -> tuple[np.ndarray, np.ndarray]:
     return np.array(vertices, dtype=np.float64).reshape(-1, 3), np.array(faces, dtype=np.int64).reshape(-1, 3)
 
 
-def _colour_bytes(fn: str, colours, n_faces: int) -> bytes:
+COLOUR_MODELS = ("RGB", "HSV", "CMY")
+
+
+def _to_rgb(fn: str, c: np.ndarray, colour_model) -> np.ndarray:
+    """The first three components of ``c`` (..., 3 or 4) converted from ``colour_model`` (RGB,
+    HSV with hue in degrees, or CMY: the notes' colour models, ``firmware.colour``) to RGB; an
+    alpha stays as it is.  An unknown model is GKS error 2000, components out of range 96."""
+    model = str(colour_model).upper()
+    if model not in COLOUR_MODELS:
+        raise GKSError(2000, fn, f"colour model {colour_model!r}: give one of {', '.join(COLOUR_MODELS)}")
+    if model == "RGB":
+        return c
+    if not np.isfinite(c).all():
+        raise GKSError(96, fn, "colour components must be finite")
+    out = c.copy()
+    try:
+        out[..., :3] = convert(c[..., :3].reshape(-1, 3), model, "RGB").reshape(c[..., :3].shape)
+    except GKSError as e:
+        raise GKSError(96, fn, f"{model} colour: {e.detail if hasattr(e, 'detail') else e}") from None
+    return out
+
+
+def _colour_bytes(fn: str, colours, n_faces: int, colour_model="RGB") -> bytes:
     if colours is None:
         return b""
     try:
@@ -119,6 +142,7 @@ def _colour_bytes(fn: str, colours, n_faces: int) -> bytes:
     if c.shape not in ((3,), (4,), (n_faces, 3), (n_faces, 4)):
         raise GKSError(91, fn, f"colours of shape {c.shape}: give one RGB (3,) or RGBA (4,), or one per face "
                                f"({n_faces}, 3) or ({n_faces}, 4)")
+    c = _to_rgb(fn, c, colour_model)
     if not np.isfinite(c).all() or c.min() < 0 or c.max() > 1:
         raise GKSError(96, fn, "colour components must lie in [0, 1]")
     return np.rint(c * 255).astype(np.uint8).tobytes()
@@ -165,16 +189,20 @@ class ThreeD:
                                                            ("left", "right", "bottom", "top", "near", "far"))]
         self._ws_call(F.SET_PROJECTION, ws_id, k, *nums)
 
-    def set_light(self, ws_id: int, light: int, kind, vector=(0.0, 0.0, 0.0), colour=(1.0, 1.0, 1.0)) -> None:
+    def set_light(self, ws_id: int, light: int, kind, vector=(0.0, 0.0, 0.0), colour=(1.0, 1.0, 1.0),
+                  colour_model="RGB") -> None:
         """SET LIGHT ``light`` (1..8): ``LIGHT_OFF``, ``LIGHT_AMBIENT`` (its colour adds to the ambient
         intensity; white when no ambient light is set), ``LIGHT_POINT`` at ``vector`` or
-        ``LIGHT_DISTANT`` from the direction ``vector`` (towards the light), in world coordinates."""
+        ``LIGHT_DISTANT`` from the direction ``vector`` (towards the light), in world coordinates.
+        ``colour`` is in ``colour_model``: "RGB", "HSV" (hue in degrees) or "CMY"; the host
+        converts it to RGB (``firmware.colour``) before it is sent."""
         fn = F.SET_LIGHT.title
         k = self._choice(fn, kind, LIGHT_KINDS, "light kind")
         v = [self._num(fn, x, "light vector") for x in np.asarray(vector, dtype=object).reshape(-1)]
         c = [self._num(fn, x, "light colour") for x in np.asarray(colour, dtype=object).reshape(-1)]
         if len(v) != 3 or len(c) != 3:
             raise GKSError(903, fn, "give the light's vector (x, y, z) and colour (r, g, b)")
+        c = [float(x) for x in _to_rgb(fn, np.asarray(c, dtype=np.float64), colour_model)]
         self._ws_call(F.SET_LIGHT, ws_id, self._int(fn, light, "light"), k, *v, *c)
 
     def set_material(self, ws_id: int, ka: float = 0.2, kd: float = 0.7, ks: float = 0.3,
@@ -197,13 +225,15 @@ class ThreeD:
         self._ws_call(F.SET_HIDDEN_SURFACE_METHOD, ws_id,
                       self._choice(fn, method, HIDDEN_SURFACE_NAMES, "hidden-surface method"))
 
-    def mesh(self, vertices, faces, colours=None) -> None:
+    def mesh(self, vertices, faces, colours=None, colour_model="RGB") -> None:
         """MESH: triangles ``faces`` (F, 3) into ``vertices`` (V, 3, world coordinates), each
         numbered clockwise as seen from outside; ``colours``: None (grey), one RGB or one RGB
         per face, components in [0, 1] (sent as bytes), or RGBA: the alpha that the gpu board's
         alpha test and blend read (``set_alpha_test``, ``set_blend``; the controller draws opaque).  To the active workstations, into the
         open segment.  A degenerate mesh (fewer than 3 vertices, no faces, an index naming no
-        vertex, a face of zero area) is GKS error 100 and nothing is sent."""
+        vertex, a face of zero area) is GKS error 100 and nothing is sent.  ``colour_model``
+        says what ``colours`` are: "RGB" (default), "HSV" (hue in degrees, saturation, value) or
+        "CMY" (cyan, magenta, yellow = 1 - RGB), converted to RGB on the host."""
         fn = F.MESH.title
         self._fn = fn
         try:
@@ -214,7 +244,7 @@ class ThreeD:
         if f.size and not np.issubdtype(f.dtype, np.integer):
             raise GKSError(903, fn, "face indices must be integers")
         f = f.astype(np.int64)
-        c = _colour_bytes(fn, colours, len(f))
+        c = _colour_bytes(fn, colours, len(f), colour_model)
         args = (v.tobytes(), f.reshape(-1), c, b"", *IDENTITY_FLAT)
         wss = self._output(F.MESH, *args)        # state 5 and the table's rules on the whole mesh
         try:

@@ -392,3 +392,51 @@ def test_a_frame_the_sms_refuse_is_drawn_by_the_controller_instead(monkeypatch):
     assert interp.sm_frame3d is None and interp.last_frame3d is not None
     fb = m.framebuffer
     assert (fb.pixels(fb.draw_buffer if fb.swap_pending else fb.displayed) > 0).sum() > 500
+
+
+def _coloured_cube(g, colour, light_colour=(1.0, 1.0, 1.0), colour_model="RGB") -> None:
+    v, f = cube()
+    g.set_view_matrix(1, gks.look_at(EYE, TARGET))
+    g.set_projection(1, gks.PERSPECTIVE, *WINDOW)
+    g.set_light(1, 1, gks.LIGHT_POINT, LIGHT, light_colour, colour_model=colour_model)
+    g.create_segment(1)
+    g.mesh(v, f, colour, colour_model=colour_model)
+    g.close_segment()
+    g.update_workstation(1)
+
+
+@pytest.mark.parametrize("model, colour, light", [
+    ("HSV", (180 / 7, 0.7 / 0.9, 0.9), (0.0, 0.0, 1.0)),            # HSV of (0.9, 0.5, 0.2); white
+    ("CMY", (0.1, 0.5, 0.8), (0.0, 0.0, 0.0)),                        # CMY = 1 - RGB; white light
+    ("hsv", (360 + 180 / 7, 0.7 / 0.9, 0.9), (120.0, 0.0, 1.0)),    # any case; hue modulo 360
+])
+def test_mesh_and_light_colours_may_be_given_in_the_notes_colour_models(model, colour, light):
+    """A colour in HSV (hue in degrees) or CMY lights exactly as its RGB equivalent does: the
+    host converts it (firmware.colour) before it is sent."""
+    pictures = []
+    for m, c, lc in (("RGB", COLOUR, (1.0, 1.0, 1.0)), (model, colour, light)):
+        g, machine, _ = _served("raster", timing=PREVIEW_160x120_60)
+        try:
+            _coloured_cube(g, c, lc, colour_model=m)
+            pictures.append(_shown(machine))
+        finally:
+            g.emergency_close_gks()
+    assert (pictures[0] > 0).sum() > 100
+    np.testing.assert_array_equal(pictures[0], pictures[1])
+
+
+def test_an_unknown_colour_model_or_a_colour_outside_it_is_an_error_and_nothing_is_stored(raster):
+    g, machine, server = raster
+    v, f = cube()
+    g.create_segment(1)
+    for colours, model, number in (((0.5, 0.5, 0.5), "YIQ", 2000), ((0.0, 1.5, 0.5), "HSV", 96),
+                                   ((0.0, 0.5, -0.1), "CMY", 96)):
+        with pytest.raises(gks.GKSError) as e:
+            g.mesh(v, f, colours, colour_model=model)
+        assert e.value.number == number and e.value.function == "MESH"
+    with pytest.raises(gks.GKSError) as e:
+        g.set_light(1, 1, gks.LIGHT_POINT, LIGHT, (10.0, 2.0, 0.5), colour_model="HSV")
+    assert e.value.number == 96
+    g.close_segment()
+    g.update_workstation(1)
+    assert server.consumer.interpreter.meshes == {}              # nothing stored

@@ -57,7 +57,8 @@ def test_a_polyline_at_9600_baud_arrives_with_little_resent(where):
         names, st = draw(url, n_points=150)
         assert names == [3]
         assert st["resent_fraction"] <= 0.10, st
-        assert time.perf_counter() - t < 1.2 * st["bytes_sent"] * 10 / 9600 + 1.0
+        took = time.perf_counter() - t
+        assert took < 1.2 * st["bytes_sent"] * 10 / 9600 + 1.0, (took, st)
     finally:
         stop.set()
         thread.join(5)
