@@ -252,8 +252,10 @@ class RandomScanProcessor(ScalarExecutor, BulkExecutor, FrameReplay, LightPen, B
             return float(self.beam_x), float(self.beam_y), False
         t0, t1, x0, y0, x1, y1, on = m
         if t >= t1 or t1 <= t0:
-            return float(x1), float(y1), bool(on and t < t1)
-        f = max(0.0, (t - t0) / (t1 - t0))
+            return float(x1), float(y1), bool(on and t0 <= t < t1)
+        if t < t0:                      # the instruction's fetch: the beam waits where it was, blanked
+            return float(x0), float(y0), False
+        f = (t - t0) / (t1 - t0)
         return x0 + (x1 - x0) * f, y0 + (y1 - y0) * f, bool(on)
 
     @property

@@ -75,6 +75,9 @@ def test_beam_position_at_a_given_cycle():
     assert (x, y, on) == (150.0, 100.0, True)
     p.run_until(65 * 100)
     assert p.beam_at() == (200.0, 100.0, False)
+    # asked about the LINE's fetch cycles (42..45), the beam waits at the MOVE's end, blanked
+    assert [p.beam_at(c * 100) for c in (42, 43, 44)] == [(100.0, 100.0, False)] * 3
+    assert p.beam_at(45 * 100) == (100.0, 100.0, True)          # the slew begins, lit
 
 
 def test_the_beam_lights_only_what_it_has_drawn_so_far():

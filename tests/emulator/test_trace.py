@@ -87,16 +87,16 @@ def test_the_readme_square_traced_by_the_cli_matches_step_cycle_for_cycle(tmp_pa
     # ... then the JUMP back waits for the sync, which comes at 1/60 s
     assert instructions[8][0] == 16_666_700
 
-    # the beam: at every cycle boundary of every instruction, where beam_at puts it; lit as
-    # beam_at says, except in a vector's three fetch cycles (beam_at, asked about a time before
-    # the vector starts, answers with its start point, lit)
+    # the beam: at every cycle boundary of every instruction, where beam_at puts it and lit as
+    # beam_at says (blanked in a vector's three fetch cycles, where it waits at its start point)
     lines = [start for start, pc, _ in instructions if SQUARE[pc] >> 10 == 0x06]
     texts = [start for start, pc, _ in instructions if SQUARE[pc] >> 10 == 0x08]
     fetching = {t + k * CYCLE_NS for t in lines for k in range(3)}
+    assert fetching and not any(beam[t][2] for t in fetching if t in beam)
     for t, (x, y, on) in beam.items():
         assert value_at(sig["beam_x"], t) == pytest.approx(x, abs=1e-9), t
         assert value_at(sig["beam_y"], t) == pytest.approx(y, abs=1e-9), t
-        assert value_at(sig["beam_on"], t) == int(on and t not in fetching), t
+        assert value_at(sig["beam_on"], t) == int(on), t
     # lit for exactly the four sides and the text, each frame: from the end of each LINE_REL's
     # fetch to its end, and for the whole TEXT instruction (not resolved stroke by stroke)
     on = [(t0, t1) for (t0, v), (t1, _) in zip(sig["beam_on"][1::2], sig["beam_on"][2::2])]
