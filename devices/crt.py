@@ -117,6 +117,10 @@ STRIP_PIXELS = 1 << 16           # read-out works in strips of about this many p
 # (``deposit``) do not, measured, and go in larger ones
 DEPOSIT_CHUNK = 1 << 18
 INDEXED_CHUNK = 1 << 16
+# a bank's rows are longer than the screen's by this many values: rows a power of two of bytes
+# apart map to the same cache sets, which makes the scatter of a steep line (one row per
+# sample) a fifth slower (measured at 1024 columns: 8 was best of 0, 1, 2, 4, 8, 16, 32, 64)
+BANK_ROW_PAD = 8
 TONE_TOP_VALUE = 16.0            # perceived values above this are shown as this (16x overexposed)
 
 _LN_FLT_MIN = math.log(float(np.finfo(np.float32).tiny))     # -87.3: float32's smallest normal
@@ -266,10 +270,12 @@ class _Scratch:
         size = size or DEPOSIT_CHUNK
         self.size = size
         self.index = np.empty(size, dtype=np.intp)
-        self.column = np.empty(size, dtype=np.intp)
+        self.row = np.empty(size, dtype=np.int32)
+        self.column = np.empty(size, dtype=np.int32)
         self.age = np.empty(size, dtype=np.float32)
         self.arg = np.empty(size, dtype=np.float32)
         self.mask = np.empty(size, dtype=bool)
+        self.mask2 = np.empty(2 * size, dtype=bool)
         self.pair = np.empty(size, dtype=np.complex64)
         self.single = np.empty(size, dtype=np.float32)
 
@@ -348,16 +354,23 @@ class CRT:
         self._bank_factor = []     # interleaved factor row of a pair
         self._bank_empty = []
         self._view = [None] * n    # channel j's stored values as a (class, row, col) float32 view
+        # a bank's rows are BANK_ROW_PAD values longer than the screen's (the pad stays dark)
+        stride = w + BANK_ROW_PAD
+        self._stride = stride                # a deposit's index: class * H * stride + row * stride + column
+        if c * h * stride >= 2 ** 31:
+            raise ValueError(f"a CRT of {w} x {h} pixels is too large (its index must fit in 32 bits)")
+        self._x_bits = int(np.float64(w).view(np.uint64))
+        self._y_bits = int(np.float64(h).view(np.uint64))
         for g in groups:
             if len(g) == 2:
-                data = np.zeros((c, h, w), dtype=np.complex64)
-                self._view[g[0]] = data.real
-                self._view[g[1]] = data.imag
+                data = np.zeros((c, h, stride), dtype=np.complex64)
+                self._view[g[0]] = data.real[:, :, :w]
+                self._view[g[1]] = data.imag[:, :, :w]
                 rows = data.view(np.float32)
-                factor = np.ones(2 * w, dtype=np.float32)
+                factor = np.ones(2 * stride, dtype=np.float32)
             else:
-                data = np.zeros((c, h, w), dtype=np.float32)
-                self._view[g[0]] = data
+                data = np.zeros((c, h, stride), dtype=np.float32)
+                self._view[g[0]] = data[:, :, :w]
                 rows = data
                 factor = None
             self._bank_data.append(data)
@@ -505,13 +518,25 @@ class CRT:
         chunk = DEPOSIT_CHUNK
         for c0 in range(0, n, chunk):
             xs, ys, ts, es = x[c0:c0 + chunk], y[c0:c0 + chunk], t[c0:c0 + chunk], e[c0:c0 + chunk]
-            if not (xs.min() >= 0 and xs.max() < w and ys.min() >= 0 and ys.max() < h):
+            if not self._inside(xs, ys):
                 inside = (xs >= 0) & (xs < w) & (ys >= 0) & (ys < h)    # NaN coordinates are dropped too
                 xs, ys, ts, es = xs[inside], ys[inside], ts[inside], es[inside]
                 if not xs.size:
                     continue
             index = self._chunk_index(s, xs, ys, es, cls)
             self._scatter_chunk(s, index, ts, es, banks, cls, e_one)
+
+    def _inside(self, xs, ys) -> bool:
+        """Whether every sample of a chunk is on the screen (False: some may not be).
+
+        For float64 coordinates one reduction per axis: the bits of a float64 that is +0 or
+        more, read as an unsigned integer, grow with its value, and those of a negative number
+        (-0 too), of NaN and of infinity are above the bits of the screen's width, so
+        ``0 <= x < W`` for all ``x`` if the largest bits are below those of ``W`` (a -0 is
+        then sorted out by the exact test, as a NaN is)."""
+        if xs.dtype == np.float64 and ys.dtype == np.float64:
+            return bool(xs.view(np.uint64).max() < self._x_bits and ys.view(np.uint64).max() < self._y_bits)
+        return bool(xs.min() >= 0 and xs.max() < self.width and ys.min() >= 0 and ys.max() < self.height)
 
     def pixel_index(self, x, y, energy):
         """Where ``deposit`` puts each sample: ``(index, span)`` for ``deposit_indexed``.
@@ -529,10 +554,10 @@ class CRT:
         lo, hi = self.spot_energy_edges
         with np.errstate(invalid="ignore"):         # NaN and far-off coordinates: off the screen
             index = y.astype(np.int64)              # truncation is floor on the screen
-            index *= w
+            index *= self._stride
             index += x.astype(np.int64)
-        np.add(index, w * h, out=index, where=e >= lo)
-        np.add(index, w * h, out=index, where=e >= hi)
+        np.add(index, self._stride * h, out=index, where=e >= lo)
+        np.add(index, self._stride * h, out=index, where=e >= hi)
         off = ~((x >= 0) & (x < w) & (y >= 0) & (y < h))
         if off.any():
             index[off] = -1
@@ -540,7 +565,7 @@ class CRT:
 
     def index_span(self, index, energy, t_min=None, t_max=None):
         """The ``span`` of samples at ``index`` (from ``pixel_index``) with these energies."""
-        wh = self.width * self.height
+        wh = self._stride * self.height
         n = len(index)
         n1, n2 = np.count_nonzero(index >= wh), np.count_nonzero(index >= 2 * wh)
         e_min, e_max = (float(energy.min()), float(energy.max())) if n else (0.0, 0.0)
@@ -620,13 +645,14 @@ class CRT:
         """The scatter index of a chunk of on-screen samples (with the class offset if ``cls`` is None)."""
         m = x.shape[0]
         w, h = self.width, self.height
-        # pixel index = row * W + column (truncation is floor here: coordinates are >= 0)
-        index = s.index[:m]
-        np.copyto(index, y, casting="unsafe")
-        index *= w
+        # pixel index = row * stride + column (truncation is floor here: coordinates are >= 0,
+        # and on the screen, so that int32 holds them)
+        row = s.row[:m]
+        np.copyto(row, y, casting="unsafe")
+        row *= self._stride
         column = s.column[:m]
         np.copyto(column, x, casting="unsafe")
-        index += column
+        row += column
         if cls is None:
             # spot class by energy per sample: the class offset joins the index
             lo, hi = self.spot_energy_edges
@@ -635,8 +661,8 @@ class CRT:
             for edge in (lo, hi):
                 np.greater_equal(e, edge, out=mask)
                 n_at_least.append(np.count_nonzero(mask))
-                np.multiply(mask, w * h, out=column)
-                index += column
+                np.multiply(mask, self._stride * h, out=column)
+                row += column
             n_lo, n_hi = n_at_least
             used = self._class_used
             used[0] |= n_lo < m
@@ -644,6 +670,8 @@ class CRT:
             used[2] |= n_hi > 0
         else:
             self._class_used[cls] = True
+        index = s.index[:m]
+        np.copyto(index, row)          # (np.add.at is quicker with a native index)
         return index
 
     def _scatter_chunk(self, s, index, t, e, banks, cls, e_one, t_offset=0) -> None:
@@ -656,19 +684,43 @@ class CRT:
         for b, plan in banks:
             if len(plan) == 2:
                 weights = s.pair[:m]
-                parts = weights.view(np.float32).reshape(m, 2)
-                outs = (parts[:, 0], parts[:, 1])
+                self._pair_weights(weights, plan, e, age, e_one)
             else:
                 weights = s.single[:m]
-                outs = (weights,)
-            for out, p in zip(outs, plan):
-                if p is None:
-                    out.fill(0.0)
-                else:
-                    self._channel_weights(out, p, e, age, e_one)
+                self._channel_weights(weights, plan[0], e, age, e_one)
             target = self._bank_flat[b] if cls is None else self._bank_class_flat[b][cls]
             np.add.at(target, index, weights)
             self._bank_empty[b] = False
+
+    def _pair_weights(self, out, plan, e, age, e_one) -> None:
+        """Write the stored weights of a pair's two channels into ``out`` (complex64: the first
+        channel in the real part, the second in the imaginary part), the very float32 arithmetic
+        of ``_channel_weights`` for each: complex arithmetic does both parts in one pass.
+
+        ``age * (a + ib)`` is ``age * a + i age * b`` exactly (the imaginary part of ``age`` is 0,
+        and ``0 * b`` is 0 for the finite ``b``), a complex scalar adds part by part, and the
+        exponential runs over both parts at once (the float32 view is contiguous)."""
+        m = out.shape[0]
+        inv = [p[1] if p is not None else np.float32(0.0) for p in plan]
+        ln = [p[2] if p is not None else np.float32(0.0) for p in plan]
+        np.multiply(age, np.complex64(complex(inv[0], inv[1])), out=out)
+        np.add(out, np.complex64(complex(ln[0], ln[1])), out=out)
+        arg = out.view(np.float32)
+        if any(p is not None and p[3] for p in plan):
+            mask = self._scratch.mask2[:2 * m]
+            np.less(arg, np.float32(FLUSH_BELOW_LN), out=mask)
+            np.copyto(arg, -np.inf, where=mask)          # exp(-inf) = 0, no denormals
+        np.exp(arg, out=arg)
+        if e_one is None:
+            np.multiply(out, e, out=out)                 # (w0 + i w1) (e + 0i): w0 e + i w1 e exactly
+        elif e_one != 1.0:
+            np.multiply(arg, e_one, out=arg)
+        parts = arg.reshape(m, 2)
+        for k, p in enumerate(plan):
+            if p is None:
+                parts[:, k].fill(0.0)
+            elif p[0] < 0:
+                np.negative(parts[:, k], out=parts[:, k])
 
     def _channel_weights(self, out, plan, e, age, e_one) -> None:
         """Write one channel's stored weight of every sample of a chunk into ``out``:
