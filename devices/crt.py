@@ -117,6 +117,7 @@ STRIP_PIXELS = 1 << 16           # read-out works in strips of about this many p
 # (``deposit``) do not, measured, and go in larger ones
 DEPOSIT_CHUNK = 1 << 18
 INDEXED_CHUNK = 1 << 16
+INDEX_BLOCK = 1 << 16            # a deposit's pixel index is worked out in blocks of this many samples
 # a bank's rows are longer than the screen's by this many values: rows a power of two of bytes
 # apart map to the same cache sets, which makes the scatter of a steep line (one row per
 # sample) a fifth slower (measured at 1024 columns: 8 was best of 0, 1, 2, 4, 8, 16, 32, 64)
@@ -500,7 +501,13 @@ class CRT:
             raise ValueError("deposit needs four 1-D arrays of equal length (x, y, t_ns, energy)")
         if n == 0:
             return
-        plan = self._deposit_plan(n, t, e, None)
+        s = self._scratch
+        age = None
+        if n <= DEPOSIT_CHUNK and np.issubdtype(t.dtype, np.integer):
+            # the age in whole ns (exact in int64), then float32: once, for the checks and the weights
+            age = s.age[:n]
+            np.subtract(t, self._time_ns, out=age, casting="unsafe")
+        plan = self._deposit_plan(n, t, e, None, age)
         if plan is None:
             return
         banks, e_one, (e_min, e_max) = plan
@@ -513,18 +520,20 @@ class CRT:
             cls = 1
         else:
             cls = None                             # decided chunk by chunk
-        s = self._scratch
         w, h = self.width, self.height
         chunk = DEPOSIT_CHUNK
         for c0 in range(0, n, chunk):
             xs, ys, ts, es = x[c0:c0 + chunk], y[c0:c0 + chunk], t[c0:c0 + chunk], e[c0:c0 + chunk]
-            if not self._inside(xs, ys):
+            index = self._chunk_index(s, xs, ys, es, cls)
+            if index is None:                      # some samples are off the screen: drop them
                 inside = (xs >= 0) & (xs < w) & (ys >= 0) & (ys < h)    # NaN coordinates are dropped too
                 xs, ys, ts, es = xs[inside], ys[inside], ts[inside], es[inside]
+                if age is not None:
+                    age = age[inside]
                 if not xs.size:
                     continue
-            index = self._chunk_index(s, xs, ys, es, cls)
-            self._scatter_chunk(s, index, ts, es, banks, cls, e_one)
+                index = self._chunk_index(s, xs, ys, es, cls, on_screen=True)
+            self._scatter_chunk(s, index, ts, es, banks, cls, e_one, age=age)
 
     def _inside(self, xs, ys) -> bool:
         """Whether every sample of a chunk is on the screen (False: some may not be).
@@ -597,23 +606,35 @@ class CRT:
             self._scatter_chunk(s, index[c0:c0 + chunk], t[c0:c0 + chunk], e[c0:c0 + chunk], banks, None,
                                 e_one, int(t_offset))
 
-    def _deposit_plan(self, n, t, e, span):
-        """Check a batch's times and energies and plan its channels' weights (None: no light)."""
+    def _deposit_plan(self, n, t, e, span, age=None):
+        """Check a batch's times and energies and plan its channels' weights (None: no light).
+
+        ``age``: the samples' ``t - time_ns`` in float32 if the caller has worked it out; the
+        extremes are then read from it (half the bytes of ``t``): the sign of the largest is
+        exact, and both are widened by float32's rounding where they only bound something."""
+        now = self._time_ns
         if span is None:
             if not np.issubdtype(t.dtype, np.integer):
                 raise ValueError("t_ns must be integer nanoseconds")
-            t_min, t_max = int(t.min()), int(t.max())
+            if age is not None:
+                lo, hi = float(age.min()), float(age.max())
+                late = hi > 0.0
+                lo -= abs(lo) * 2.0 ** -23
+                hi += abs(hi) * 2.0 ** -23
+            else:
+                t_min, t_max = int(t.min()), int(t.max())
+                lo, hi, late = t_min - now, t_max - now, t_max > now
             e_min, e_max = float(e.min()), float(e.max())
         else:
             t_min, t_max, e_min, e_max = span[:4]
-        if t_max > self._time_ns:
-            raise ValueError(f"sample at t={t_max} ns is later than time_ns={self._time_ns}: "
-                             "advance_to the end of the batch first")
+            lo, hi, late = t_min - now, t_max - now, t_max > now
+        if late:
+            raise ValueError(f"sample at t={int(t.max()) if span is None else t_max} ns is later than "
+                             f"time_ns={now}: advance_to the end of the batch first")
         if not (e_min >= 0.0 and e_max < np.inf):
             raise ValueError("energy must be finite and non-negative")
         if e_max == 0.0:
             return None                            # no beam current, no light
-        now = self._time_ns
         # every sample's weight is worked out the same way whatever else is in the batch (so that
         # how the beam is batched changes nothing, to the last bit): energy multiplies it, unless
         # every sample has the same (then a scalar does, or nothing for energy 1)
@@ -627,32 +648,42 @@ class CRT:
                 sign = self._sign[j]
                 tau = self._tau_ns[j]
                 ln_now = (now - self._t_ref_ns[j]) / tau + self._log_gain[j]
-                ln_max = (t_max - now) / tau + ln_now
+                ln_max = hi / tau + ln_now
                 if sign == 0.0 or ln_max < FLUSH_BELOW_LN:
                     plan.append(None)
                     continue
                 # an upper bound of what the samples add (those dropped off the screen too)
                 self._bound[j] += n * math.exp(ln_max) * e_max
                 plan.append((sign, np.float32(1.0 / tau), np.float32(ln_now),
-                             (t_min - now) / tau + ln_now < FLUSH_BELOW_LN))
+                             lo / tau + ln_now < FLUSH_BELOW_LN))
             if any(p is not None for p in plan):
                 banks.append((b, plan))
         if not banks:
             return None
         return banks, e_one, (e_min, e_max)
 
-    def _chunk_index(self, s, x, y, e, cls):
-        """The scatter index of a chunk of on-screen samples (with the class offset if ``cls`` is None)."""
+    def _chunk_index(self, s, x, y, e, cls, on_screen=False):
+        """The scatter index of a chunk of samples (with the class offset if ``cls`` is None), or
+        None if some are off the screen (unless the caller knows they are ``on_screen``).
+
+        The pixel index ``row * stride + column`` is worked out in blocks of ``INDEX_BLOCK``
+        samples, each checked and cast while its coordinates are in the processor's cache
+        (truncation is floor here: coordinates are >= 0, and on the screen, so int32 holds them).
+        """
         m = x.shape[0]
-        w, h = self.width, self.height
-        # pixel index = row * stride + column (truncation is floor here: coordinates are >= 0,
-        # and on the screen, so that int32 holds them)
-        row = s.row[:m]
-        np.copyto(row, y, casting="unsafe")
-        row *= self._stride
-        column = s.column[:m]
-        np.copyto(column, x, casting="unsafe")
-        row += column
+        row, column, index = s.row[:m], s.column[:m], s.index[:m]
+        stride = self._stride
+        for b0 in range(0, m, INDEX_BLOCK):
+            b1 = b0 + INDEX_BLOCK
+            xb, yb = x[b0:b1], y[b0:b1]
+            if not (on_screen or self._inside(xb, yb)):
+                return None
+            r, c = row[b0:b1], column[b0:b1]
+            np.copyto(r, yb, casting="unsafe")
+            r *= stride
+            np.copyto(c, xb, casting="unsafe")
+            r += c
+            np.copyto(index[b0:b1], r)             # (np.add.at is quicker with a native index)
         if cls is None:
             # spot class by energy per sample: the class offset joins the index
             lo, hi = self.spot_energy_edges
@@ -661,8 +692,8 @@ class CRT:
             for edge in (lo, hi):
                 np.greater_equal(e, edge, out=mask)
                 n_at_least.append(np.count_nonzero(mask))
-                np.multiply(mask, self._stride * h, out=column)
-                row += column
+                np.multiply(mask, stride * self.height, out=row)
+                index += row
             n_lo, n_hi = n_at_least
             used = self._class_used
             used[0] |= n_lo < m
@@ -670,17 +701,16 @@ class CRT:
             used[2] |= n_hi > 0
         else:
             self._class_used[cls] = True
-        index = s.index[:m]
-        np.copyto(index, row)          # (np.add.at is quicker with a native index)
         return index
 
-    def _scatter_chunk(self, s, index, t, e, banks, cls, e_one, t_offset=0) -> None:
-        """Weigh a chunk of samples (at most ``DEPOSIT_CHUNK``, at ``t + t_offset``) and scatter
-        them into the banks."""
+    def _scatter_chunk(self, s, index, t, e, banks, cls, e_one, t_offset=0, age=None) -> None:
+        """Weigh a chunk of samples (at most ``DEPOSIT_CHUNK``, at ``t + t_offset``; their
+        ``age`` if it is worked out already) and scatter them into the banks."""
         m = index.shape[0]
-        age = s.age[:m]
-        # the age in whole ns (exact in int64 whatever the offset), then float32
-        np.subtract(t, self._time_ns - t_offset, out=age, casting="unsafe")       # <= 0
+        if age is None:
+            age = s.age[:m]
+            # the age in whole ns (exact in int64 whatever the offset), then float32
+            np.subtract(t, self._time_ns - t_offset, out=age, casting="unsafe")       # <= 0
         for b, plan in banks:
             if len(plan) == 2:
                 weights = s.pair[:m]
