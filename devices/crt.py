@@ -503,13 +503,15 @@ class CRT:
             return
         s = self._scratch
         age = None
-        if n <= DEPOSIT_CHUNK and np.issubdtype(t.dtype, np.integer):
+        if n <= DEPOSIT_CHUNK and t.dtype == np.int64:
             # the age in whole ns (exact in int64), then float32: once, for the checks and the weights
             age = s.age[:n]
             np.subtract(t, self._time_ns, out=age, casting="unsafe")
         plan = self._deposit_plan(n, t, e, None, age)
         if plan is None:
             return
+        if t.dtype != np.int64:
+            t = t.astype(np.int64)                 # other integers: checked (none after time_ns), exact
         banks, e_one, (e_min, e_max) = plan
         lo, hi = self.spot_energy_edges
         if e_max < lo:
@@ -614,7 +616,7 @@ class CRT:
         exact, and both are widened by float32's rounding where they only bound something."""
         now = self._time_ns
         if span is None:
-            if not np.issubdtype(t.dtype, np.integer):
+            if t.dtype.kind not in "iu":
                 raise ValueError("t_ns must be integer nanoseconds")
             if age is not None:
                 lo, hi = float(age.min()), float(age.max())

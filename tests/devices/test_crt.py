@@ -384,3 +384,75 @@ def test_samples_placed_once_deposit_exactly_as_the_samples_themselves():
     np.testing.assert_array_equal(crt_a.luminance(), crt_b.luminance())
     with pytest.raises(ValueError):             # the span says when the samples are: not after time_ns
         crt_b.deposit_indexed(index[on], t[on], e[on], (now + 10**9, now + 10**9) + span[2:])
+
+
+def test_the_screen_ends_exactly_at_its_last_column_and_row():
+    """A sample lands on the pixel its coordinates fall in (floor), up to a hair below the
+    width and height; at the width or height, below zero (by however little), at infinity or
+    NaN it is off the screen. -0.0 is column 0. Float32 and integer coordinates land alike."""
+    w, h = 1024, 6                                  # rows a power of two of bytes long
+    below_w, below_h = np.nextafter(float(w), 0.0), np.nextafter(float(h), 0.0)
+    x = np.array([below_w, -0.0, 0.0, 5.5, w, -1e-300, np.inf, -np.inf, np.nan, 17.0])
+    y = np.array([below_h, 0.0, 3.0, 2.0, 1.0, 1.0, 1.0, 1.0, 1.0, h])
+    crt = CRT(w, h, "P31", spot_sigma_px=(0.0, 0.0, 0.0))
+    crt.deposit(x, y, np.zeros(len(x), np.int64), np.ones(len(x), np.float32))
+    lum = crt.luminance()
+    lit = sorted(zip(*np.nonzero(lum)))
+    assert lit == [(0, 0), (2, 5), (3, 0), (h - 1, w - 1)]
+    assert np.allclose(lum[tuple(np.transpose(lit))], 1.0)
+    for xs, ys in ((np.array([1023.0, 0.0, 5.0]), np.array([5.0, 3.0, 2.0])),
+                   (np.array([1023, 0, 5]), np.array([5, 3, 2]))):
+        other = CRT(w, h, "P31", spot_sigma_px=(0.0, 0.0, 0.0))
+        as_float64 = CRT(w, h, "P31", spot_sigma_px=(0.0, 0.0, 0.0))
+        for tube, xx, yy in ((other, xs.astype(np.float32) if xs.dtype.kind == "f" else xs, ys),
+                             (as_float64, xs.astype(float), ys.astype(float))):
+            tube.deposit(xx, yy, np.zeros(3, np.int64), np.ones(3, np.float32))
+        np.testing.assert_array_equal(other.luminance(), as_float64.luminance())
+
+
+def test_one_sample_a_nanosecond_late_refuses_the_whole_batch_and_keeps_the_picture():
+    crt = CRT(64, 64, "P31")
+    crt.advance_to(10 * MS)
+    one_sample(crt, 10, 10, 9 * MS)
+    before = crt.luminance()
+    n = 50_000
+    t = np.linspace(0, 10 * MS, n).astype(np.int64)
+    t[n // 2] = 10 * MS + 1
+    with pytest.raises(ValueError, match="later than time_ns"):
+        crt.deposit(np.full(n, 30.0), np.full(n, 30.0), t, np.ones(n, np.float32))
+    np.testing.assert_array_equal(crt.luminance(), before)
+
+
+def test_times_of_any_integer_type_give_the_same_light():
+    rng = np.random.default_rng(3)
+    now = 3 * MS
+    x, y, t, e = _random_samples(rng, 5000, now, size=64)
+    tubes = [CRT(64, 64, "P31") for _ in range(3)]
+    for tube, times in zip(tubes, (t, t.astype(np.uint64), t.astype(np.int32))):
+        tube.advance_to(now)
+        tube.deposit(x, y, times, e)
+    for tube in tubes[1:]:
+        np.testing.assert_array_equal(tube.luminance(), tubes[0].luminance())
+
+
+def test_the_sizes_a_deposit_is_worked_in_change_nothing_to_the_last_bit(monkeypatch):
+    """Chunks of samples and blocks of the pixel index are sizes of work, not of meaning: small
+    ones (and a batch too large for one chunk, whose times are then checked from the times
+    themselves) leave the same light, off-screen samples and mixed spot classes included."""
+    import devices.crt as crt_module
+    rng = np.random.default_rng(13)
+    now = 6 * MS
+    x, y, t, e = _random_samples(rng, 30_000, now)
+    default = CRT(128, 128, "P31")
+    default.advance_to(now)
+    default.deposit(x, y, t, e)
+    monkeypatch.setattr(crt_module, "DEPOSIT_CHUNK", 4096)
+    monkeypatch.setattr(crt_module, "INDEX_BLOCK", 1000)
+    small = CRT(128, 128, "P31")
+    small.advance_to(now)
+    small.deposit(x, y, t, e)
+    np.testing.assert_array_equal(small._class_used, default._class_used)
+    for tube in (default, small):
+        tube.advance_to(now + 2 * MS)
+    np.testing.assert_array_equal(small.luminance(), default.luminance())
+    np.testing.assert_array_equal(small.image(), default.image())
