@@ -32,7 +32,14 @@ Channels are stored in *banks*: two channels of similar time constant share
 one complex64 array (real and imaginary part), so that one ``np.add.at``
 scatters a sample into both at once (the scatter is the cost of a deposit);
 an odd channel out -- the fastest, which dies first -- has a float32 bank of
-its own. Only the spot classes that have been lit are rescaled.
+its own. Only the spot classes that have been lit are rescaled. A pair's
+weights are worked out by complex arithmetic too (``age * (a + ib) + (c + id)``
+is the two channels' float32 arithmetic, part by part, in one pass). A bank's
+rows are ``BANK_ROW_PAD`` values longer than the screen's: rows a power of two
+of bytes apart share the processor's cache sets, and a steep line, one row per
+sample, then costs the scatter several times more. A sample's place in a bank is
+``class * H * stride + row * stride + column``, worked out in int32 from
+coordinates checked to be on the screen.
 
 Float32 has no flush-to-zero in numpy, and arithmetic on denormal numbers is
 some twenty times slower than on normal ones, so the tube flushes light that
@@ -118,9 +125,10 @@ STRIP_PIXELS = 1 << 16           # read-out works in strips of about this many p
 DEPOSIT_CHUNK = 1 << 18
 INDEXED_CHUNK = 1 << 16
 INDEX_BLOCK = 1 << 16            # a deposit's pixel index is worked out in blocks of this many samples
-# a bank's rows are longer than the screen's by this many values: rows a power of two of bytes
-# apart map to the same cache sets, which makes the scatter of a steep line (one row per
-# sample) a fifth slower (measured at 1024 columns: 8 was best of 0, 1, 2, 4, 8, 16, 32, 64)
+# a bank's rows are longer than the screen's by this many values (the pad stays dark): rows a
+# power of two of bytes apart map to the same cache sets. Measured on a 1024-column tube, the
+# scatter of a vertical line costs 3.7 times as much unpadded, that of random vectors 1.3 times;
+# 8 was as good as any of 2 to 24 and better than 1, 32 or 64
 BANK_ROW_PAD = 8
 TONE_TOP_VALUE = 16.0            # perceived values above this are shown as this (16x overexposed)
 
@@ -552,8 +560,9 @@ class CRT:
     def pixel_index(self, x, y, energy):
         """Where ``deposit`` puts each sample: ``(index, span)`` for ``deposit_indexed``.
 
-        ``index`` (int64): the sample's pixel ``row * W + column`` plus its spot class times
-        ``W * H``, -1 for a sample off the screen; ``span`` = (t_min, t_max, e_min, e_max,
+        ``index`` (int64): the sample's place in a bank, ``row * stride + column`` plus its spot
+        class times ``H * stride`` (``stride``: a bank row, W and a pad), -1 for a sample off the
+        screen; ``span`` = (t_min, t_max, e_min, e_max,
         classes used) of those samples with the times left out (None, None): see
         ``deposit_indexed``.  A caller that deposits the same samples again and again (a
         replayed frame) works this out once.

@@ -6,6 +6,9 @@
 * ``deposit_vs_bincount``: samples per second of ``CRT.deposit`` (200,000 samples along
   vectors on a 1024 x 1024 P31 tube, times spread over the batch) divided by samples per
   second of ``np.bincount(index, weights, minlength=H*W)`` over the same pixel indices.
+* ``deposit_indexed_vs_bincount``: the same for ``CRT.deposit_indexed`` of the same samples
+  placed once (``pixel_index``) and ordered by bands of 8 rows, as a replayed random-scan
+  frame deposits them.
 * ``decay_vs_multiply``: one ``advance_to`` step of 1/60 s on a lit tube, divided by an
   in-place float32 multiply of a buffer as large as all of the tube's state.
 * ``decay_worst_vs_multiply``: the same for a step long enough that every lazily scaled
@@ -73,6 +76,25 @@ def run(repeats: int = 15) -> dict:
     index = y.astype(np.intp) * SIZE + x.astype(np.intp)
     bincount_s = _best(lambda: np.bincount(index, energy, minlength=SIZE * SIZE), repeats)
 
+    # deposit_indexed: places worked out once, samples in bands of rows (a replayed frame)
+    placed = CRT(SIZE, SIZE, "P31")
+    where, span = placed.pixel_index(x, y, energy)
+    band = np.argsort((y // 8).astype(np.uint8), kind="stable")
+    where, band_t, band_e = where[band], t[band], energy[band]
+    indexed = {"start": 0}
+
+    def one_indexed():
+        start = indexed["start"]
+        placed.advance_to(start + batch_ns)
+        t0 = time.perf_counter()
+        placed.deposit_indexed(where, band_t, band_e, (start, start + int(t[-1])) + span[2:], t_offset=start)
+        dt = time.perf_counter() - t0
+        indexed["start"] = start + batch_ns
+        return dt
+
+    one_indexed()
+    indexed_s = min(one_indexed() for _ in range(repeats))
+
     # decay: the whole state as one float32 buffer for the reference multiply
     state_floats = sum(bank.nbytes for bank in crt._bank_data) // 4
     reference = np.ones(state_floats, dtype=np.float32)
@@ -116,6 +138,7 @@ def run(repeats: int = 15) -> dict:
     image_512_s = _best(small.image, repeats)
     return {
         "deposit_vs_bincount": bincount_s / deposit_s,
+        "deposit_indexed_vs_bincount": bincount_s / indexed_s,
         "deposit_samples_per_s": SAMPLES / deposit_s,
         "bincount_samples_per_s": SAMPLES / bincount_s,
         "decay_vs_multiply": typical_s / multiply_s,
