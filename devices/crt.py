@@ -32,7 +32,14 @@ Channels are stored in *banks*: two channels of similar time constant share
 one complex64 array (real and imaginary part), so that one ``np.add.at``
 scatters a sample into both at once (the scatter is the cost of a deposit);
 an odd channel out -- the fastest, which dies first -- has a float32 bank of
-its own. Only the spot classes that have been lit are rescaled.
+its own. Only the spot classes that have been lit are rescaled. A pair's
+weights are worked out by complex arithmetic too (``age * (a + ib) + (c + id)``
+is the two channels' float32 arithmetic, part by part, in one pass). A bank's
+rows are ``BANK_ROW_PAD`` values longer than the screen's: rows a power of two
+of bytes apart share the processor's cache sets, and a steep line, one row per
+sample, then costs the scatter several times more. A sample's place in a bank is
+``class * H * stride + row * stride + column``, worked out in int32 from
+coordinates checked to be on the screen.
 
 Float32 has no flush-to-zero in numpy, and arithmetic on denormal numbers is
 some twenty times slower than on normal ones, so the tube flushes light that
@@ -117,6 +124,12 @@ STRIP_PIXELS = 1 << 16           # read-out works in strips of about this many p
 # (``deposit``) do not, measured, and go in larger ones
 DEPOSIT_CHUNK = 1 << 18
 INDEXED_CHUNK = 1 << 16
+INDEX_BLOCK = 1 << 16            # a deposit's pixel index is worked out in blocks of this many samples
+# a bank's rows are longer than the screen's by this many values (the pad stays dark): rows a
+# power of two of bytes apart map to the same cache sets. Measured on a 1024-column tube, the
+# scatter of a vertical line costs 3.7 times as much unpadded, that of random vectors 1.3 times;
+# 8 was as good as any of 2 to 24 and better than 1, 32 or 64
+BANK_ROW_PAD = 8
 TONE_TOP_VALUE = 16.0            # perceived values above this are shown as this (16x overexposed)
 
 _LN_FLT_MIN = math.log(float(np.finfo(np.float32).tiny))     # -87.3: float32's smallest normal
@@ -266,10 +279,12 @@ class _Scratch:
         size = size or DEPOSIT_CHUNK
         self.size = size
         self.index = np.empty(size, dtype=np.intp)
-        self.column = np.empty(size, dtype=np.intp)
+        self.row = np.empty(size, dtype=np.int32)
+        self.column = np.empty(size, dtype=np.int32)
         self.age = np.empty(size, dtype=np.float32)
         self.arg = np.empty(size, dtype=np.float32)
         self.mask = np.empty(size, dtype=bool)
+        self.mask2 = np.empty(2 * size, dtype=bool)
         self.pair = np.empty(size, dtype=np.complex64)
         self.single = np.empty(size, dtype=np.float32)
 
@@ -348,16 +363,23 @@ class CRT:
         self._bank_factor = []     # interleaved factor row of a pair
         self._bank_empty = []
         self._view = [None] * n    # channel j's stored values as a (class, row, col) float32 view
+        # a bank's rows are BANK_ROW_PAD values longer than the screen's (the pad stays dark)
+        stride = w + BANK_ROW_PAD
+        self._stride = stride                # a deposit's index: class * H * stride + row * stride + column
+        if c * h * stride >= 2 ** 31:
+            raise ValueError(f"a CRT of {w} x {h} pixels is too large (its index must fit in 32 bits)")
+        self._x_bits = int(np.float64(w).view(np.uint64))
+        self._y_bits = int(np.float64(h).view(np.uint64))
         for g in groups:
             if len(g) == 2:
-                data = np.zeros((c, h, w), dtype=np.complex64)
-                self._view[g[0]] = data.real
-                self._view[g[1]] = data.imag
+                data = np.zeros((c, h, stride), dtype=np.complex64)
+                self._view[g[0]] = data.real[:, :, :w]
+                self._view[g[1]] = data.imag[:, :, :w]
                 rows = data.view(np.float32)
-                factor = np.ones(2 * w, dtype=np.float32)
+                factor = np.ones(2 * stride, dtype=np.float32)
             else:
-                data = np.zeros((c, h, w), dtype=np.float32)
-                self._view[g[0]] = data
+                data = np.zeros((c, h, stride), dtype=np.float32)
+                self._view[g[0]] = data[:, :, :w]
                 rows = data
                 factor = None
             self._bank_data.append(data)
@@ -487,9 +509,17 @@ class CRT:
             raise ValueError("deposit needs four 1-D arrays of equal length (x, y, t_ns, energy)")
         if n == 0:
             return
-        plan = self._deposit_plan(n, t, e, None)
+        s = self._scratch
+        age = None
+        if n <= DEPOSIT_CHUNK and t.dtype == np.int64:
+            # the age in whole ns (exact in int64), then float32: once, for the checks and the weights
+            age = s.age[:n]
+            np.subtract(t, self._time_ns, out=age, casting="unsafe")
+        plan = self._deposit_plan(n, t, e, None, age)
         if plan is None:
             return
+        if t.dtype != np.int64:
+            t = t.astype(np.int64)                 # other integers: checked (none after time_ns), exact
         banks, e_one, (e_min, e_max) = plan
         lo, hi = self.spot_energy_edges
         if e_max < lo:
@@ -500,24 +530,39 @@ class CRT:
             cls = 1
         else:
             cls = None                             # decided chunk by chunk
-        s = self._scratch
         w, h = self.width, self.height
         chunk = DEPOSIT_CHUNK
         for c0 in range(0, n, chunk):
             xs, ys, ts, es = x[c0:c0 + chunk], y[c0:c0 + chunk], t[c0:c0 + chunk], e[c0:c0 + chunk]
-            if not (xs.min() >= 0 and xs.max() < w and ys.min() >= 0 and ys.max() < h):
+            index = self._chunk_index(s, xs, ys, es, cls)
+            if index is None:                      # some samples are off the screen: drop them
                 inside = (xs >= 0) & (xs < w) & (ys >= 0) & (ys < h)    # NaN coordinates are dropped too
                 xs, ys, ts, es = xs[inside], ys[inside], ts[inside], es[inside]
+                if age is not None:
+                    age = age[inside]
                 if not xs.size:
                     continue
-            index = self._chunk_index(s, xs, ys, es, cls)
-            self._scatter_chunk(s, index, ts, es, banks, cls, e_one)
+                index = self._chunk_index(s, xs, ys, es, cls, on_screen=True)
+            self._scatter_chunk(s, index, ts, es, banks, cls, e_one, age=age)
+
+    def _inside(self, xs, ys) -> bool:
+        """Whether every sample of a chunk is on the screen (False: some may not be).
+
+        For float64 coordinates one reduction per axis: the bits of a float64 that is +0 or
+        more, read as an unsigned integer, grow with its value, and those of a negative number
+        (-0 too), of NaN and of infinity are above the bits of the screen's width, so
+        ``0 <= x < W`` for all ``x`` if the largest bits are below those of ``W`` (a -0 is
+        then sorted out by the exact test, as a NaN is)."""
+        if xs.dtype == np.float64 and ys.dtype == np.float64:
+            return bool(xs.view(np.uint64).max() < self._x_bits and ys.view(np.uint64).max() < self._y_bits)
+        return bool(xs.min() >= 0 and xs.max() < self.width and ys.min() >= 0 and ys.max() < self.height)
 
     def pixel_index(self, x, y, energy):
         """Where ``deposit`` puts each sample: ``(index, span)`` for ``deposit_indexed``.
 
-        ``index`` (int64): the sample's pixel ``row * W + column`` plus its spot class times
-        ``W * H``, -1 for a sample off the screen; ``span`` = (t_min, t_max, e_min, e_max,
+        ``index`` (int64): the sample's place in a bank, ``row * stride + column`` plus its spot
+        class times ``H * stride`` (``stride``: a bank row, W and a pad), -1 for a sample off the
+        screen; ``span`` = (t_min, t_max, e_min, e_max,
         classes used) of those samples with the times left out (None, None): see
         ``deposit_indexed``.  A caller that deposits the same samples again and again (a
         replayed frame) works this out once.
@@ -529,10 +574,10 @@ class CRT:
         lo, hi = self.spot_energy_edges
         with np.errstate(invalid="ignore"):         # NaN and far-off coordinates: off the screen
             index = y.astype(np.int64)              # truncation is floor on the screen
-            index *= w
+            index *= self._stride
             index += x.astype(np.int64)
-        np.add(index, w * h, out=index, where=e >= lo)
-        np.add(index, w * h, out=index, where=e >= hi)
+        np.add(index, self._stride * h, out=index, where=e >= lo)
+        np.add(index, self._stride * h, out=index, where=e >= hi)
         off = ~((x >= 0) & (x < w) & (y >= 0) & (y < h))
         if off.any():
             index[off] = -1
@@ -540,7 +585,7 @@ class CRT:
 
     def index_span(self, index, energy, t_min=None, t_max=None):
         """The ``span`` of samples at ``index`` (from ``pixel_index``) with these energies."""
-        wh = self.width * self.height
+        wh = self._stride * self.height
         n = len(index)
         n1, n2 = np.count_nonzero(index >= wh), np.count_nonzero(index >= 2 * wh)
         e_min, e_max = (float(energy.min()), float(energy.max())) if n else (0.0, 0.0)
@@ -572,23 +617,35 @@ class CRT:
             self._scatter_chunk(s, index[c0:c0 + chunk], t[c0:c0 + chunk], e[c0:c0 + chunk], banks, None,
                                 e_one, int(t_offset))
 
-    def _deposit_plan(self, n, t, e, span):
-        """Check a batch's times and energies and plan its channels' weights (None: no light)."""
+    def _deposit_plan(self, n, t, e, span, age=None):
+        """Check a batch's times and energies and plan its channels' weights (None: no light).
+
+        ``age``: the samples' ``t - time_ns`` in float32 if the caller has worked it out; the
+        extremes are then read from it (half the bytes of ``t``): the sign of the largest is
+        exact, and both are widened by float32's rounding where they only bound something."""
+        now = self._time_ns
         if span is None:
-            if not np.issubdtype(t.dtype, np.integer):
+            if t.dtype.kind not in "iu":
                 raise ValueError("t_ns must be integer nanoseconds")
-            t_min, t_max = int(t.min()), int(t.max())
+            if age is not None:
+                lo, hi = float(age.min()), float(age.max())
+                late = hi > 0.0
+                lo -= abs(lo) * 2.0 ** -23
+                hi += abs(hi) * 2.0 ** -23
+            else:
+                t_min, t_max = int(t.min()), int(t.max())
+                lo, hi, late = t_min - now, t_max - now, t_max > now
             e_min, e_max = float(e.min()), float(e.max())
         else:
             t_min, t_max, e_min, e_max = span[:4]
-        if t_max > self._time_ns:
-            raise ValueError(f"sample at t={t_max} ns is later than time_ns={self._time_ns}: "
-                             "advance_to the end of the batch first")
+            lo, hi, late = t_min - now, t_max - now, t_max > now
+        if late:
+            raise ValueError(f"sample at t={int(t.max()) if span is None else t_max} ns is later than "
+                             f"time_ns={now}: advance_to the end of the batch first")
         if not (e_min >= 0.0 and e_max < np.inf):
             raise ValueError("energy must be finite and non-negative")
         if e_max == 0.0:
             return None                            # no beam current, no light
-        now = self._time_ns
         # every sample's weight is worked out the same way whatever else is in the batch (so that
         # how the beam is batched changes nothing, to the last bit): energy multiplies it, unless
         # every sample has the same (then a scalar does, or nothing for energy 1)
@@ -602,31 +659,42 @@ class CRT:
                 sign = self._sign[j]
                 tau = self._tau_ns[j]
                 ln_now = (now - self._t_ref_ns[j]) / tau + self._log_gain[j]
-                ln_max = (t_max - now) / tau + ln_now
+                ln_max = hi / tau + ln_now
                 if sign == 0.0 or ln_max < FLUSH_BELOW_LN:
                     plan.append(None)
                     continue
                 # an upper bound of what the samples add (those dropped off the screen too)
                 self._bound[j] += n * math.exp(ln_max) * e_max
                 plan.append((sign, np.float32(1.0 / tau), np.float32(ln_now),
-                             (t_min - now) / tau + ln_now < FLUSH_BELOW_LN))
+                             lo / tau + ln_now < FLUSH_BELOW_LN))
             if any(p is not None for p in plan):
                 banks.append((b, plan))
         if not banks:
             return None
         return banks, e_one, (e_min, e_max)
 
-    def _chunk_index(self, s, x, y, e, cls):
-        """The scatter index of a chunk of on-screen samples (with the class offset if ``cls`` is None)."""
+    def _chunk_index(self, s, x, y, e, cls, on_screen=False):
+        """The scatter index of a chunk of samples (with the class offset if ``cls`` is None), or
+        None if some are off the screen (unless the caller knows they are ``on_screen``).
+
+        The pixel index ``row * stride + column`` is worked out in blocks of ``INDEX_BLOCK``
+        samples, each checked and cast while its coordinates are in the processor's cache
+        (truncation is floor here: coordinates are >= 0, and on the screen, so int32 holds them).
+        """
         m = x.shape[0]
-        w, h = self.width, self.height
-        # pixel index = row * W + column (truncation is floor here: coordinates are >= 0)
-        index = s.index[:m]
-        np.copyto(index, y, casting="unsafe")
-        index *= w
-        column = s.column[:m]
-        np.copyto(column, x, casting="unsafe")
-        index += column
+        row, column, index = s.row[:m], s.column[:m], s.index[:m]
+        stride = self._stride
+        for b0 in range(0, m, INDEX_BLOCK):
+            b1 = b0 + INDEX_BLOCK
+            xb, yb = x[b0:b1], y[b0:b1]
+            if not (on_screen or self._inside(xb, yb)):
+                return None
+            r, c = row[b0:b1], column[b0:b1]
+            np.copyto(r, yb, casting="unsafe")
+            r *= stride
+            np.copyto(c, xb, casting="unsafe")
+            r += c
+            np.copyto(index[b0:b1], r)             # (np.add.at is quicker with a native index)
         if cls is None:
             # spot class by energy per sample: the class offset joins the index
             lo, hi = self.spot_energy_edges
@@ -635,8 +703,8 @@ class CRT:
             for edge in (lo, hi):
                 np.greater_equal(e, edge, out=mask)
                 n_at_least.append(np.count_nonzero(mask))
-                np.multiply(mask, w * h, out=column)
-                index += column
+                np.multiply(mask, stride * self.height, out=row)
+                index += row
             n_lo, n_hi = n_at_least
             used = self._class_used
             used[0] |= n_lo < m
@@ -646,29 +714,54 @@ class CRT:
             self._class_used[cls] = True
         return index
 
-    def _scatter_chunk(self, s, index, t, e, banks, cls, e_one, t_offset=0) -> None:
-        """Weigh a chunk of samples (at most ``DEPOSIT_CHUNK``, at ``t + t_offset``) and scatter
-        them into the banks."""
+    def _scatter_chunk(self, s, index, t, e, banks, cls, e_one, t_offset=0, age=None) -> None:
+        """Weigh a chunk of samples (at most ``DEPOSIT_CHUNK``, at ``t + t_offset``; their
+        ``age`` if it is worked out already) and scatter them into the banks."""
         m = index.shape[0]
-        age = s.age[:m]
-        # the age in whole ns (exact in int64 whatever the offset), then float32
-        np.subtract(t, self._time_ns - t_offset, out=age, casting="unsafe")       # <= 0
+        if age is None:
+            age = s.age[:m]
+            # the age in whole ns (exact in int64 whatever the offset), then float32
+            np.subtract(t, self._time_ns - t_offset, out=age, casting="unsafe")       # <= 0
         for b, plan in banks:
             if len(plan) == 2:
                 weights = s.pair[:m]
-                parts = weights.view(np.float32).reshape(m, 2)
-                outs = (parts[:, 0], parts[:, 1])
+                self._pair_weights(weights, plan, e, age, e_one)
             else:
                 weights = s.single[:m]
-                outs = (weights,)
-            for out, p in zip(outs, plan):
-                if p is None:
-                    out.fill(0.0)
-                else:
-                    self._channel_weights(out, p, e, age, e_one)
+                self._channel_weights(weights, plan[0], e, age, e_one)
             target = self._bank_flat[b] if cls is None else self._bank_class_flat[b][cls]
             np.add.at(target, index, weights)
             self._bank_empty[b] = False
+
+    def _pair_weights(self, out, plan, e, age, e_one) -> None:
+        """Write the stored weights of a pair's two channels into ``out`` (complex64: the first
+        channel in the real part, the second in the imaginary part), the very float32 arithmetic
+        of ``_channel_weights`` for each: complex arithmetic does both parts in one pass.
+
+        ``age * (a + ib)`` is ``age * a + i age * b`` exactly (the imaginary part of ``age`` is 0,
+        and ``0 * b`` is 0 for the finite ``b``), a complex scalar adds part by part, and the
+        exponential runs over both parts at once (the float32 view is contiguous)."""
+        m = out.shape[0]
+        inv = [p[1] if p is not None else np.float32(0.0) for p in plan]
+        ln = [p[2] if p is not None else np.float32(0.0) for p in plan]
+        np.multiply(age, np.complex64(complex(inv[0], inv[1])), out=out)
+        np.add(out, np.complex64(complex(ln[0], ln[1])), out=out)
+        arg = out.view(np.float32)
+        if any(p is not None and p[3] for p in plan):
+            mask = self._scratch.mask2[:2 * m]
+            np.less(arg, np.float32(FLUSH_BELOW_LN), out=mask)
+            np.copyto(arg, -np.inf, where=mask)          # exp(-inf) = 0, no denormals
+        np.exp(arg, out=arg)
+        if e_one is None:
+            np.multiply(out, e, out=out)                 # (w0 + i w1) (e + 0i): w0 e + i w1 e exactly
+        elif e_one != 1.0:
+            np.multiply(arg, e_one, out=arg)
+        parts = arg.reshape(m, 2)
+        for k, p in enumerate(plan):
+            if p is None:
+                parts[:, k].fill(0.0)
+            elif p[0] < 0:
+                np.negative(parts[:, k], out=parts[:, k])
 
     def _channel_weights(self, out, plan, e, age, e_one) -> None:
         """Write one channel's stored weight of every sample of a chunk into ``out``:
