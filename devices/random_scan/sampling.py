@@ -314,7 +314,7 @@ class BeamOutput:
         first = np.cumsum(cnt) - cnt
         f = np.arange(total) - first[idx] + k0[idx] + 0.5
         f /= n[idx]
-        styled = (style != 0) & (kind != KIND_DOT)
+        styled = (style != 0) & (kind != KIND_DOT) & (kind != KIND_STROKE)    # GKS: text is never dashed
         if styled.any():
             # line styles: keep the samples in the pattern's on-intervals (distance along the vector)
             length_units = np.hypot(dx, dy)
@@ -366,7 +366,7 @@ class BeamOutput:
 def dash_pieces(segs: np.ndarray) -> np.ndarray:
     """Split styled vectors (column 8: line style) into their lit dashes, timed along the vector."""
     style = segs[:, 8].astype(np.int64)
-    styled = (style != 0) & (segs[:, 6] != KIND_DOT)
+    styled = (style != 0) & (segs[:, 6] != KIND_DOT) & (segs[:, 6] != KIND_STROKE)   # text strokes stay solid
     if not styled.any():
         return segs
     out = [segs[~styled]]
