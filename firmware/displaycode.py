@@ -38,7 +38,7 @@ import math
 import numpy as np
 
 from firmware import isa
-from firmware.gks_errors import GKSError
+from firmware.gks_errors import LINETYPE_NOT_SUPPORTED, LINETYPE_ZERO, GKSError
 
 INT16_MIN, INT16_MAX = -0x8000, 0x7FFF
 
@@ -61,6 +61,15 @@ DEFAULT_HATCH_SPACING_UNITS = 8
 DEFAULT_SOLID_SPACING_UNITS = 1
 MAX_TEXT_CHARS = isa.IMM_MASK          # TEXT's count immediate holds up to 1023 characters
 MAX_COLOUR_INDEX = isa.IMM_MASK        # SET_COLOUR's immediate
+
+
+def check_linetype(linetype, function: str) -> None:
+    """ISO 7942 Annex B: GKS 63 for linetype 0, 64 for one this workstation does not have (1..4)."""
+    number = isinstance(linetype, (int, float, np.number)) and not isinstance(linetype, bool)
+    if number and linetype == 0:
+        raise GKSError(LINETYPE_ZERO, function, "linetype 0")
+    if not (number and linetype in LINETYPES):
+        raise GKSError(LINETYPE_NOT_SUPPORTED, function, f"linetype {linetype!r}; this workstation has 1..4")
 
 
 def _marker_template(kind: str) -> tuple[np.ndarray, np.ndarray]:
@@ -253,13 +262,10 @@ class DisplayCode:
     def polyline(self, points, linetype: int = 1) -> "DisplayCode":
         """POLYLINE: SET_LINESTYLE (if changed), MOVE_ABS to the first point, LINE_ABS to each next one.
 
-        GKS 100 for fewer than 2 points, 62 for linetype 0, 63 for a linetype other than 1..4.
+        GKS 100 for fewer than 2 points, 63 for linetype 0, 64 for a linetype other than 1..4.
         """
         fn = "POLYLINE"
-        if linetype == 0:
-            raise GKSError(62, fn, "linetype 0")
-        if linetype not in LINETYPES:
-            raise GKSError(63, fn, f"linetype {linetype!r}; this workstation has 1..4")
+        check_linetype(linetype, fn)
         p = _coords(points, fn, 2)
         self._set_linestyle(int(linetype) - 1)
         if _inside(p):
@@ -275,8 +281,7 @@ class DisplayCode:
     def curve(self, words, linetype: int = 1) -> "DisplayCode":
         """Curve-hardware words (``firmware.curvecode``: MOVE_ABS + ARC or BEZIER) in the polyline's
         line style; the caller has checked that the curve stays on the tube."""
-        if linetype not in LINETYPES:
-            raise GKSError(63, "GENERALIZED DRAWING PRIMITIVE", f"linetype {linetype!r}; this workstation has 1..4")
+        check_linetype(linetype, "GENERALIZED DRAWING PRIMITIVE")
         self._set_linestyle(int(linetype) - 1)
         self._emit(words)
         return self

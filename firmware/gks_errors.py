@@ -124,6 +124,13 @@ MESSAGES: dict[int, str] = {
 }
 
 
+# Numbers raised from more than one place, named once (ISO 7942 Annex B).
+LINETYPE_ZERO = 63                  # "Linetype is equal to zero"
+LINETYPE_NOT_SUPPORTED = 64         # "Specified linetype is not supported on this workstation"
+assert MESSAGES[LINETYPE_ZERO].startswith("Linetype is equal to zero")
+assert MESSAGES[LINETYPE_NOT_SUPPORTED].startswith("Specified linetype is not supported")
+
+
 def message(number: int) -> str:
     return MESSAGES.get(number, f"GKS error {number}")
 

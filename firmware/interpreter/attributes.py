@@ -11,7 +11,7 @@ from firmware.gks_errors import GKSError
 from firmware.interpreter.common import FIRMWARE_FAULT, MAX_UNIT
 
 class Attributes:
-    """The interpreter's attribute handlers (a mixin).  The ISO 7942 checks (62 linetype 0,
+    """The interpreter's attribute handlers (a mixin).  The ISO 7942 checks (63 linetype 0,
     92/93 colour index, 96 colour range, ...) ran before these, from the function table."""
 
     def _bundle(self, kind: str, index: int) -> None:

@@ -31,7 +31,7 @@ import numpy as np
 from devices import chargen
 from devices.framebuffer import FrameBuffer, FrameBufferError
 from firmware import halftone, isa
-from firmware.gks_errors import GKSError
+from firmware.gks_errors import LINETYPE_NOT_SUPPORTED, GKSError
 
 SCREEN_UNITS = 1024
 
@@ -110,11 +110,12 @@ def _check_linestyle(style) -> int:
     if isinstance(style, str):
         key = style.upper()
         if key not in isa.LINESTYLES:
-            raise GKSError(63, "polyline", f"line style {style!r} not one of {isa.LINESTYLES}")
+            raise GKSError(LINETYPE_NOT_SUPPORTED, "polyline", f"line style {style!r} not one of {isa.LINESTYLES}")
         return isa.LINESTYLES.index(key)
     style = int(style)
     if not 0 <= style < len(isa.LINESTYLES):
-        raise GKSError(63, "polyline", f"line style index {style} outside 0..{len(isa.LINESTYLES) - 1}")
+        raise GKSError(LINETYPE_NOT_SUPPORTED, "polyline",
+                       f"line style index {style} (linetype {style + 1}) outside 0..{len(isa.LINESTYLES) - 1}")
     return style
 
 

@@ -49,10 +49,10 @@ def test_polyline_errors():
     assert e.value.number == 100
     with pytest.raises(GKSError) as e:
         DisplayCode().polyline([[0, 0], [1, 1]], linetype=0)
-    assert e.value.number == 62
+    assert e.value.number == 63
     with pytest.raises(GKSError) as e:
         DisplayCode().polyline([[0, 0], [1, 1]], linetype=5)
-    assert e.value.number == 63
+    assert e.value.number == 64
     with pytest.raises(ValueError):
         DisplayCode().polyline([[0, 0], [1, float("inf")]])
     with pytest.raises(ValueError):
@@ -247,3 +247,30 @@ def test_the_small_polyline_fast_path_rounds_and_clamps_exactly_like_numpy(monke
         np.testing.assert_array_equal(f, s_)
     with pytest.raises(ValueError):
         D._coords(np.array([[0.0, np.nan], [1.0, 1.0]]), "POLYLINE", 2)
+
+
+def test_linetype_errors_are_the_numbers_of_iso_7942_annex_b_on_every_path():
+    """63 "Linetype is equal to zero", 64 "Specified linetype is not supported on this
+    workstation": the display-code compiler (polyline and curve), the raster scan converter and
+    the host's function table all raise the same two numbers, named once in gks_errors."""
+    from firmware import gks_errors
+    from firmware import scan_convert as sc
+    from firmware.protocol import FUNCTIONS, FunctionId
+    from tests.firmware.test_scan_convert import fb_of
+
+    assert (gks_errors.LINETYPE_ZERO, gks_errors.LINETYPE_NOT_SUPPORTED) == (63, 64)
+    assert gks_errors.message(63) == "Linetype is equal to zero"
+    assert gks_errors.message(64) == "Specified linetype is not supported on this workstation"
+    cases = [(lambda t: DisplayCode().polyline([[0, 0], [1, 1]], linetype=t), "POLYLINE"),
+             (lambda t: DisplayCode().curve([], linetype=t), "GENERALIZED DRAWING PRIMITIVE")]
+    for build, fn in cases:
+        for linetype, number in ((0, 63), (0.0, 63), (5, 64), (-1, 64), (True, 64), ("1", 64), (None, 64)):
+            with pytest.raises(GKSError) as e:
+                build(linetype)
+            assert (e.value.number, e.value.function) == (number, fn), linetype
+            assert e.value.message == gks_errors.message(number)
+    with pytest.raises(GKSError) as e:
+        sc.polyline(fb_of(), [(0, 0), (1, 1)], linestyle=4)          # linetype 5
+    assert e.value.number == gks_errors.LINETYPE_NOT_SUPPORTED
+    checks = [r.number for r in FUNCTIONS[FunctionId.SET_LINETYPE].rules if r.allowed is None]
+    assert checks == [gks_errors.LINETYPE_ZERO]                    # what the host checks before sending

@@ -91,7 +91,7 @@ def test_dashed_and_dotted_polylines_are_pixel_patterns_continuing_across_vertic
     assert np.nonzero(fb.pixels()[2])[0].tolist() == [0, 4, 8, 12]
     with pytest.raises(GKSError) as err:
         sc.polyline(fb, [(0, 0), (1, 1)], linestyle=9)
-    assert err.value.number == 63
+    assert err.value.number == 64                 # ISO 7942: linetype not supported
     with pytest.raises(GKSError) as err:
         sc.polyline(fb, [(0, 0)])
     assert err.value.number == 100
