@@ -30,6 +30,12 @@ every unit row is covered); HATCH uses lines every ``hatch_spacing_units``
 from the screen origin, so neighbouring areas' hatching lines up.  Successive
 scan lines alternate direction (boustrophedon) to keep beam moves short.
 PATTERN (style 2) is not supported: GKS error 83.
+
+Work budget (the raster scan converter's, issue 11): the spans of a fill are counted before
+any is built (``fill_span_count`` over the scan lines of each direction, O(edges + scan
+lines)); a fill needing more than ``MAX_FILL_SPANS`` of them, over all its directions, is
+GKS 300 with nothing built, whether it comes from ``fill_area`` or from a direct call of
+``scanline_spans``.  The scan-line x edge matrix is built in blocks of ``_SPAN_BLOCK_CELLS``.
 """
 from __future__ import annotations
 
@@ -39,6 +45,7 @@ import numpy as np
 
 from firmware import isa
 from firmware.gks_errors import LINETYPE_NOT_SUPPORTED, LINETYPE_ZERO, GKSError
+from firmware.scan_convert.primitives import MAX_FILL_SPANS, fill_span_count
 
 INT16_MIN, INT16_MAX = -0x8000, 0x7FFF
 
@@ -376,7 +383,6 @@ class DisplayCode:
         if style != 0 and not (isinstance(spacing, (int, np.integer)) and spacing >= 1):
             raise ValueError(f"{fn}: line spacing {spacing!r} must be a whole number of units >= 1")
         p = _coords(points, fn, 3)
-        self._set_linestyle(0)
         closed = np.vstack([p, p[:1]])
         if _inside(p):
             ops = np.full(closed.shape[0], _OP["LINE_ABS"], dtype=np.int64)
@@ -388,9 +394,12 @@ class DisplayCode:
             p = clip_polygon(p)
             if len(p) < 3:
                 if chunks:
+                    self._set_linestyle(0)
                     self._emit(np.concatenate(chunks))
                 return self
         angles = (0,) if style == 1 else (HATCH_STYLES[hatch_style] if style == 3 else ())
+        _check_span_budget(sum(scanline_span_count(p, int(spacing), a) for a in angles), p.shape[0], fn)
+        self._set_linestyle(0)                          # boundary and fill vectors are drawn solid
         for angle in angles:
             spans = scanline_spans(p, int(spacing), angle)
             if spans.shape[0]:
@@ -402,6 +411,41 @@ class DisplayCode:
 
 
 _DIRECTIONS = {0: (1.0, 0.0), 90: (0.0, 1.0), 45: (np.sqrt(0.5), np.sqrt(0.5)), -45: (np.sqrt(0.5), -np.sqrt(0.5))}
+_SPAN_BLOCK_CELLS = 1 << 20             # scan lines x edges built at once by scanline_spans
+
+
+def _scan_frame(points, spacing_units: int, angle_deg: int):
+    """(u, v): the vertices rotated into the scan frame (u along the scan lines, v across)."""
+    if angle_deg not in _DIRECTIONS:
+        raise ValueError(f"scan-line direction {angle_deg!r} not one of {sorted(_DIRECTIONS)}")
+    if not (isinstance(spacing_units, (int, np.integer)) and spacing_units >= 1):
+        raise ValueError(f"line spacing {spacing_units!r} must be a whole number of units >= 1")
+    c, s = _DIRECTIONS[angle_deg]
+    p = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    if p.shape[0] < 3 or not np.isfinite(p).all():
+        raise GKSError(100, "FILL AREA", f"a fill area needs at least 3 finite points, got {p.shape[0]}")
+    return p[:, 0] * c + p[:, 1] * s, -p[:, 0] * s + p[:, 1] * c
+
+
+def scanline_span_count(points, spacing_units: int, angle_deg: int = 0) -> int:
+    """At most how many spans ``scanline_spans`` builds, counted without building any: half the
+    edges crossing each scan line, summed (the scan converter's ``fill_span_count`` in the scan
+    frame, where scan line k lies at v = k * spacing).  A polygon crossing more scan lines than
+    the budget has spans answers just that number of lines (each line between its extremes
+    crosses the boundary twice), so the count itself is O(edges + min(lines, budget))."""
+    u, v = _scan_frame(points, spacing_units, angle_deg)
+    lines = math.floor(v.max() / spacing_units) - math.ceil(v.min() / spacing_units) + 1
+    if lines <= 0:
+        return 0
+    if lines > MAX_FILL_SPANS:
+        return int(lines)
+    return fill_span_count(np.column_stack((u, v / spacing_units)))
+
+
+def _check_span_budget(bound: int, edges: int, function: str) -> None:
+    if bound > MAX_FILL_SPANS:
+        raise GKSError(300, function, f"the fill would need up to {bound:,} scan-line vectors over {edges} edges; "
+                                      f"the budget is {MAX_FILL_SPANS:,}")
 
 
 def scanline_spans(points, spacing_units: int, angle_deg: int = 0) -> np.ndarray:
@@ -416,13 +460,14 @@ def scanline_spans(points, spacing_units: int, angle_deg: int = 0) -> np.ndarray
     (even-odd rule).  Returns an (S, 2, 2) int64 array of span endpoints
     ``[[x0, y0], [x1, y1]]`` rounded to screen units, in beam order (scan lines
     in ascending order, alternate lines reversed); spans that round to a single
-    point are dropped (the boundary covers them).
+    point are dropped (the boundary covers them).  More than ``MAX_FILL_SPANS`` spans (counted
+    first, ``scanline_span_count``) is GKS 300 with nothing built.
     """
+    _check_span_budget(scanline_span_count(points, spacing_units, angle_deg), len(points), "FILL AREA")
     c, s = _DIRECTIONS[angle_deg]
-    p = np.asarray(points, dtype=np.float64)
+    p = np.asarray(points, dtype=np.float64).reshape(-1, 2)
     # Rotate into the scan frame: u along the scan line, v across it.
-    u = p[:, 0] * c + p[:, 1] * s
-    v = -p[:, 0] * s + p[:, 1] * c
+    u, v = _scan_frame(p, spacing_units, angle_deg)
     u0, v0 = u, v
     u1, v1 = np.roll(u, -1), np.roll(v, -1)
     lo, hi = np.minimum(v0, v1), np.maximum(v0, v1)
@@ -432,7 +477,7 @@ def scanline_spans(points, spacing_units: int, angle_deg: int = 0) -> np.ndarray
         return np.zeros((0, 2, 2), dtype=np.int64)
     lines = np.arange(first, last + 1) * spacing_units                      # (M,)
     spans_u, spans_v = [], []
-    block = max(1, 4_000_000 // max(1, p.shape[0]))                          # bound the M x E matrix
+    block = max(1, _SPAN_BLOCK_CELLS // max(1, p.shape[0]))                  # bound the M x E matrix
     dv = np.where(v1 != v0, v1 - v0, 1.0)
     for b in range(0, lines.size, block):
         ys = lines[b:b + block, None]                                        # (m, 1)
