@@ -7,7 +7,8 @@
                              [--protocol gks|tek] [--baud N] [--headless|--window]
     python -m emulator run PROG.asm|PROG.bin [--device D] [--frames N] [--screenshot PATH] [--record PATH]
     python -m emulator play FILE.gksm [--device D] [--speed X] [--headless|--window [--frames N]] [--screenshot PATH]
-    python -m emulator play FILE.tek --device dvst [--baud N] [--headless|--window [--frames N]] [--screenshot PATH]
+    python -m emulator play FILE.tek --device dvst [--baud N [--speed X]] [--size W[xH]] [--headless|--window [--frames N]]
+                            [--screenshot PATH]
     python -m emulator trace PROG.asm [--device D] [--from-ns A] [--to-ns B] -o OUT.vcd
     python -m emulator --version
 
@@ -25,6 +26,7 @@ from emulator import registry
 # The phosphors' names, for the help text; ``devices.phosphor`` (numpy) is imported only to use one.
 # A test checks that this is the table's list.
 PHOSPHOR_NAMES = ("P1", "P4", "P7", "P31", "P39", "P40")
+DEFAULT_PHOSPHOR = "P31"
 DEMO_SCENES = ("segments", "morph", "cube", "teapot", "terrain")          # emulator.demo.SCENES (a test checks they agree)
 
 
@@ -283,8 +285,10 @@ def _play_metafile(args, progress) -> int:
 
     if args.device is None:
         args.device = "random-scan"
+    if args.phosphor is None:
+        args.phosphor = DEFAULT_PHOSPHOR
     machine = machine_from_args(args)
-    speed = math.inf if args.speed == 0 else args.speed
+    speed = 1.0 if args.speed is None else (math.inf if args.speed == 0 else args.speed)
     try:
         player = MetafilePlayer(args.file, machine, speed=speed, progress=None if args.window else progress)
         if args.window:
@@ -310,6 +314,46 @@ def _play_metafile(args, progress) -> int:
     return 0
 
 
+TEK_TUBE_SIZE = (1024, 780)          # the 4014's tube at one pixel per 10-bit address (TekTerminal's default)
+
+
+def tek_terminal_options(args) -> dict:
+    """``TekTerminal`` options for ``play FILE.tek``: the options that mean something to a storage-tube
+    terminal, and a ``ValueError`` naming any that does not.
+
+    * ``--size W[xH]``: the tube's pixels (W alone keeps the 4014's 1024:780 aspect).
+    * ``--speed X``: a Tek stream has no timestamps, its time is the line's: X scales the line
+      speed ``--baud`` (simulated time, not the wall clock); 0 is an unlimited line.  Without
+      ``--baud`` the stream arrives all at once, so only 0 and 1 mean anything.
+    * ``--phosphor``: a storage tube's phosphor is its storage target (P1): P1 is accepted,
+      any other is refused.
+    """
+    from emulator.boards.base import MAX_TUBE_SIDE, MIN_TUBE_SIDE
+
+    opts = {"baud": args.baud}
+    if args.phosphor is not None and args.phosphor != "P1":
+        raise ValueError(f"--phosphor {args.phosphor}: a storage tube's phosphor is its storage target (P1); "
+                         "a Tektronix stream cannot choose another")
+    if args.speed is not None:
+        if args.speed == 0:
+            opts["baud"] = None
+        elif args.baud is None:
+            if args.speed != 1:
+                raise ValueError(f"--speed {args.speed:g} scales a Tektronix stream's line speed: give --baud "
+                                 "too (without it the stream arrives all at once)")
+        else:
+            opts["baud"] = args.baud * args.speed
+    if args.size is not None:
+        w, h = args.size
+        if h is None:
+            h = max(1, round(w * TEK_TUBE_SIZE[1] / TEK_TUBE_SIZE[0]))
+        for side in (w, h):
+            if not MIN_TUBE_SIDE <= side <= MAX_TUBE_SIDE:
+                raise ValueError(f"--size {w}x{h}: each side of the storage tube is {MIN_TUBE_SIDE}..{MAX_TUBE_SIDE} pixels")
+        opts["width"], opts["height"] = w, h
+    return opts
+
+
 def _play(args) -> int:
     from emulator.tek_terminal import TekTerminal, play_file
 
@@ -331,7 +375,7 @@ def _play(args) -> int:
     if "tek" not in registry.entry(args.device).protocols:
         raise ValueError(f"a Tektronix stream plays on a storage tube (--device dvst), not on {args.device}")
 
-    term = TekTerminal(baud=args.baud)
+    term = TekTerminal(**tek_terminal_options(args))
     if args.window:
         from emulator.tek_terminal import TekDisplay, TekPlayer
 
@@ -500,10 +544,14 @@ def build_parser() -> argparse.ArgumentParser:
     play.add_argument("file", help="a metafile recorded with gks.MO, or a Tek stream (gnuplot's 'set term tek40xx')")
     play.add_argument("--device", default=None, choices=devices,
                       help="metafiles: any device (default random-scan); Tek streams: dvst")
-    play.add_argument("--speed", type=_float_in(0, 1000, "--speed"), default=1.0,
-                      help="metafiles: times the recorded speed (default 1; 0: as fast as possible)")
-    play.add_argument("--size", type=_size, default=None, help="metafiles: the tube's pixels, W or WxH")
-    play.add_argument("--phosphor", default="P31", type=_phosphor, help=f"metafiles: any case: {phosphors}")
+    play.add_argument("--speed", type=_float_in(0, 1000, "--speed"), default=None,
+                      help="times the recorded speed (default 1; 0: as fast as possible); Tek streams: "
+                           "times the --baud line speed")
+    play.add_argument("--size", type=_size, default=None,
+                      help="the tube's pixels, W or WxH (Tek streams: default 1024x780, W alone keeps that aspect)")
+    play.add_argument("--phosphor", default=None, type=_phosphor,
+                      help=f"metafiles: any case: {phosphors} (default {DEFAULT_PHOSPHOR}); Tek streams: P1 only "
+                           "(the storage target)")
     play.add_argument("--protocol", default="tek", choices=("tek",))
     play.add_argument("--baud", type=_int_in(50, 4_000_000, "--baud"), default=None,
                       help="emulated line speed (e.g. 9600); default unlimited")

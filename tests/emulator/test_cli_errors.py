@@ -202,3 +202,63 @@ def test_play_frames_without_a_window_is_refused(capsys, tmp_path):
     f = tmp_path / "x.tek"
     f.write_bytes(b"\x1d")
     assert "with --window" in _refused(capsys, "play", str(f), "--frames", "3", "--screenshot", str(tmp_path / "a.png"))
+
+
+def _box_tek(tmp_path, name="box.tek"):
+    from firmware.tek import encode_address
+
+    box = [(400, 400), (3600, 400), (3600, 2800), (400, 2800), (400, 400)]
+    data, prev = bytearray(b"\x1b\x0c\x1d"), None
+    for p in box:
+        data += encode_address(*p, prev)
+        prev = p
+    f = tmp_path / name
+    f.write_bytes(bytes(data) + b"\x1f" + b"AFTERGLOW" * 20)
+    return f
+
+
+def _played_seconds(capsys, *argv) -> float:
+    assert main(["play", *map(str, argv)]) == 0
+    err = capsys.readouterr().err
+    return float(err.split("simulated ")[1].split(" s")[0])
+
+
+def test_play_refuses_a_phosphor_a_tek_storage_tube_does_not_have(capsys, tmp_path):
+    f = _box_tek(tmp_path)
+    line = _refused(capsys, "play", str(f), "--phosphor", "p7", "--screenshot", str(tmp_path / "a.png"))
+    assert "--phosphor P7" in line and "storage target (P1)" in line
+    assert not (tmp_path / "a.png").exists()                           # refused before anything ran
+    assert main(["play", str(f), "--phosphor", "P1", "--screenshot", str(tmp_path / "b.png")]) == 0
+
+
+def test_play_refuses_a_speed_a_tek_stream_without_a_line_speed_cannot_have(capsys, tmp_path):
+    line = _refused(capsys, "play", str(_box_tek(tmp_path)), "--speed", "4", "--screenshot", str(tmp_path / "a.png"))
+    assert "--speed 4" in line and "--baud" in line
+
+
+def test_play_speed_scales_a_tek_streams_line_in_simulated_time(capsys, tmp_path):
+    """A Tek capture's time is its line's: --speed 2 at 1200 baud is a 2400-baud line, the stream
+    arrives in half the simulated time; --speed 0 is an unlimited line (all at t = 0)."""
+    f, png = _box_tek(tmp_path), tmp_path / "a.png"
+    slow = _played_seconds(capsys, f, "--baud", 1200, "--screenshot", png)
+    fast = _played_seconds(capsys, f, "--baud", 1200, "--speed", 2, "--screenshot", png)
+    line_s = f.stat().st_size * 10 / 1200                               # 10 bits a byte
+    assert slow == pytest.approx(line_s, abs=0.02)                      # idle once the last byte is drawn
+    assert fast == pytest.approx(line_s / 2, abs=0.02)
+    at_once = _played_seconds(capsys, f, "--baud", 1200, "--speed", 0, "--screenshot", png)
+    assert at_once == _played_seconds(capsys, f, "--screenshot", png) < line_s / 2   # the drawing's time only
+
+
+def test_play_size_sets_a_tek_terminals_tube(capsys, tmp_path):
+    from emulator.png import read_png
+
+    f = _box_tek(tmp_path)
+    for size, shape in (("512", (390, 512)), ("800x600", (600, 800))):
+        png = tmp_path / f"{size}.png"
+        assert main(["play", str(f), "--size", size, "--screenshot", str(png)]) == 0
+        img = read_png(png)
+        assert img.shape[:2] == shape
+        row = round((3119 - 400) * shape[0] / 3120)                     # the box's bottom edge
+        assert img[row - 2:row + 3, shape[1] // 2, 1].max() > img[shape[0] // 2, shape[1] // 2, 1] + 40
+    capsys.readouterr()
+    assert "16..8192" in _refused(capsys, "play", str(f), "--size", "9000", "--screenshot", str(tmp_path / "x.png"))
