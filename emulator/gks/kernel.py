@@ -22,7 +22,7 @@ from emulator.gks.metafile import WS_TYPE_MI, WS_TYPE_MO, open_metafile_workstat
 from emulator.gks.wiss import NO_CLIP, WS_TYPE_WISS, SegmentRecord, WissWorkstation
 from firmware import protocol as P
 from firmware.colour import convert
-from firmware.gks_errors import GKSError
+from firmware.gks_errors import LINETYPE_NOT_SUPPORTED, GKSError
 from firmware.protocol.gdp import GDP_NAMES, hardware_bounds, on_curve_hardware, pack_data, unknown_gdp
 from firmware.protocol.gdp import inside as gdp_inside
 from firmware.protocol.rules import GKCL, GKOP, HOST, MAX_COLOUR_INDEX, MAX_NTRAN, MAX_SEGMENT_NAME, SGOP, \
@@ -681,7 +681,7 @@ class Kernel:
         linetype = self._int(fn, linetype, "linetype")
         self._check(F.SET_LINETYPE, linetype)
         if not -32768 <= linetype <= 32767:
-            raise GKSError(64, fn, f"linetype {linetype}")
+            raise GKSError(LINETYPE_NOT_SUPPORTED, fn, f"linetype {linetype}")
         self._send_attr(F.SET_LINETYPE, linetype)
 
     def set_linewidth_scale_factor(self, scale: float) -> None:

@@ -22,6 +22,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from firmware.gks_errors import LINETYPE_ZERO
 from firmware.protocol import rules as R
 from firmware.protocol.codec import Param, _parse_params
 from firmware.protocol.rules import ANY_OPEN, GKCL, GKOP, SGOP, WS_OPEN, WSAC, WSOP
@@ -129,7 +130,7 @@ _f(16, "CELL ARRAY", "px:f py:f qx:f qy:f colour_indices:A", st=_OUT, rules=(
 _f(17, "GENERALIZED DRAWING PRIMITIVE", "gdp_id:i points:P data:y", st=_OUT)
 # -- output attributes
 _f(18, "SET POLYLINE INDEX", "index:h", st=_ANY, rules=(_A(60, lambda i: i < 1, "bundle index {0}", "index >= 1"),))
-_f(19, "SET LINETYPE", "linetype:h", st=_ANY, rules=(_A(63, lambda t: t == 0, "linetype 0", "linetype != 0"),))
+_f(19, "SET LINETYPE", "linetype:h", st=_ANY, rules=(_A(LINETYPE_ZERO, lambda t: t == 0, "linetype 0", "linetype != 0"),))
 _f(20, "SET LINEWIDTH SCALE FACTOR", "scale:f", st=_ANY, rules=(_A(65, lambda s: s < 0, "scale {0}", "scale >= 0"),))
 _f(21, "SET POLYLINE COLOUR INDEX", "colour_index:h", st=_ANY, rules=R.colour_index(0))
 _f(22, "SET POLYMARKER INDEX", "index:h", st=_ANY, rules=(_A(66, lambda i: i < 1, "bundle index {0}", "index >= 1"),))

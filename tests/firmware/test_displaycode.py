@@ -274,3 +274,19 @@ def test_linetype_errors_are_the_numbers_of_iso_7942_annex_b_on_every_path():
     assert e.value.number == gks_errors.LINETYPE_NOT_SUPPORTED
     checks = [r.number for r in FUNCTIONS[FunctionId.SET_LINETYPE].rules if r.allowed is None]
     assert checks == [gks_errors.LINETYPE_ZERO]                    # what the host checks before sending
+
+
+def test_the_host_library_raises_the_same_linetype_numbers():
+    """SET LINETYPE over the line: 0 is 63 (the function table's rule), a linetype no int16 can
+    carry is 64; a linetype the workstation lacks (5) is accepted and drawn as linetype 1 (ISO 7942)."""
+    from emulator import gks
+    from tests.served import served_workstation
+
+    g, machine, server = served_workstation(prefix="linetype-numbers")
+    for linetype, number in ((0, 63), (70_000, 64)):
+        with pytest.raises(gks.GKSError) as e:
+            g.set_linetype(linetype)
+        assert e.value.number == number
+    g.set_linetype(5)
+    g.polyline([0.1, 0.9], [0.5, 0.5])
+    g.emergency_close_gks()
