@@ -69,3 +69,16 @@ def test_a_hatch_is_budgeted_over_all_its_directions_before_any_is_built(monkeyp
     assert e.value.number == 300 and e.value.function == "FILL AREA"
     assert "300 scan-line vectors" in str(e.value)
     assert len(code) == 0                                  # nothing built, not even the outline
+
+
+def test_a_fill_on_the_tube_beyond_the_budget_is_gks_300_from_the_compiler_with_nothing_built():
+    """A library caller is not held to one 4 KB message: a 10,000-vertex comb on the tube face
+    (5,000 edges from bottom to top) needs 2,500 spans on each of its 1,023 unit lines, more
+    than the budget."""
+    teeth = comb(10_000, lo=0, hi=1023)
+    code = DisplayCode()
+    err, dt, peak_mb = measured(lambda: code.fill_area(teeth, "SOLID"))
+    assert isinstance(err, GKSError) and err.number == 300, err
+    assert len(code) == 0
+    assert dt < 1.0 and peak_mb < 20, (dt, peak_mb)
+    assert len(DisplayCode().fill_area(teeth, "HOLLOW")) > 10_000 * 3          # the outline alone is no fill
