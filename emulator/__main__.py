@@ -113,6 +113,10 @@ def _baud(text: str) -> int:
 
 
 # ----------------------------------------------------------------- building a machine
+def _phosphor_boards() -> list[str]:
+    return [e.name for e in registry.entries() if e.board_class().phosphor_selectable]
+
+
 def machine_from_args(args, device: str | None = None):
     """The ``Machine`` that the options describe (size, phosphor, timing); a ``ValueError`` for what the
     device cannot take."""
@@ -128,7 +132,11 @@ def machine_from_args(args, device: str | None = None):
         kw["width"], kw["height"] = board.tube_size(*args.size, timing)
     if getattr(args, "memory_words", None) is not None:
         kw["memory_words"] = args.memory_words
-    return Machine(device=device, phosphor=args.phosphor, timing=timing, **kw)
+    phosphor = getattr(args, "phosphor", None)
+    if phosphor is not None and not board.phosphor_selectable:
+        raise ValueError(f"--phosphor: the {device} board's phosphor is fixed (only the boards "
+                         f"{', '.join(_phosphor_boards())} take one); leave --phosphor out")
+    return Machine(device=device, phosphor=phosphor or DEFAULT_PHOSPHOR, timing=timing, **kw)
 
 
 def _demo(args) -> int:
@@ -239,7 +247,7 @@ def _serve(args) -> int:
     token = args.token if args.token is not None else (os.environ.get("AFTERGLOW_TOKEN") or None)
     return serve_workstations(specs, protocol=args.protocol, baud=args.baud,
                               headless=args.headless or not args.window, window=args.window,
-                              allow_remote=args.allow_remote, phosphor=args.phosphor, token=token)
+                              allow_remote=args.allow_remote, phosphor=args.phosphor or DEFAULT_PHOSPHOR, token=token)
 
 
 def _is_metafile(path: str) -> bool:
@@ -285,9 +293,7 @@ def _play_metafile(args, progress) -> int:
 
     if args.device is None:
         args.device = "random-scan"
-    if args.phosphor is None:
-        args.phosphor = DEFAULT_PHOSPHOR
-    machine = machine_from_args(args)
+    machine = machine_from_args(args)           # (no --phosphor: the board's own, P31 where it takes one)
     speed = 1.0 if args.speed is None else (math.inf if args.speed == 0 else args.speed)
     try:
         player = MetafilePlayer(args.file, machine, speed=speed, progress=None if args.window else progress)
@@ -464,7 +470,8 @@ def build_parser() -> argparse.ArgumentParser:
                       help="segments: the display file of segments; morph: keyframes morphed by double-buffered "
                            "segments; cube: a lit cube turning (rendered on rasters, hidden lines on vector tubes); "
                            "teapot, terrain: Newell's teapot, a fractal surface (on gpu: the SMs' kernels)")
-    demo.add_argument("--phosphor", default="P31", type=_phosphor, help=f"any case: {phosphors}")
+    demo.add_argument("--phosphor", default=None, type=_phosphor,
+                       help=f"any case: {phosphors} (default {DEFAULT_PHOSPHOR}; boards with a fixed phosphor refuse it)")
     demo.add_argument("--frames", type=_int_in(1, 1_000_000, "--frames"), default=None,
                       help="refresh periods to run (default 120 = 2 s; in the window: until it is closed)")
     demo.add_argument("--size", type=_size, default=None,
@@ -496,7 +503,8 @@ def build_parser() -> argparse.ArgumentParser:
                        help="gks: the GKS wire protocol; tek: a Tektronix 4010/4014 byte stream (--device dvst)")
     serve.add_argument("--baud", type=_baud, default=0,
                        help="emulated line speed, e.g. 9600 (default 0: unlimited)")
-    serve.add_argument("--phosphor", default="P31", type=_phosphor, help=f"any case: {phosphors}")
+    serve.add_argument("--phosphor", default=None, type=_phosphor,
+                       help=f"any case: {phosphors} (default {DEFAULT_PHOSPHOR}; boards with a fixed phosphor refuse it)")
     serve.add_argument("--size", type=_size, default=None, help="the tube's pixels, W or WxH")
     serve.add_argument("--memory-words", type=_int_in(2048, 65536, "--memory-words"), default=None,
                        help="display memory size (16-bit words, default 16384)")
@@ -516,7 +524,8 @@ def build_parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="load an assembled display file (.asm or .bin) at address 0 and run it")
     run.add_argument("program", help="assembler source (tools/asm.py syntax) or big-endian words (.bin)")
     run.add_argument("--device", default="random-scan", choices=devices)
-    run.add_argument("--phosphor", default="P31", type=_phosphor, help=f"any case: {phosphors}")
+    run.add_argument("--phosphor", default=None, type=_phosphor,
+                       help=f"any case: {phosphors} (default {DEFAULT_PHOSPHOR}; boards with a fixed phosphor refuse it)")
     run.add_argument("--frames", type=_int_in(1, 1_000_000, "--frames"), default=60,
                      help="refresh periods to run (default 60 = 1 s)")
     run.add_argument("--size", type=_size, default=None, help="the tube's pixels, W or WxH")
@@ -571,7 +580,8 @@ def build_parser() -> argparse.ArgumentParser:
                                          "of the display hardware's signals (GTKWave)")
     trace.add_argument("program", help="display-file assembler source (tools/asm.py syntax)")
     trace.add_argument("--device", default="random-scan", choices=devices)
-    trace.add_argument("--phosphor", default="P31", type=_phosphor, help=f"any case: {phosphors}")
+    trace.add_argument("--phosphor", default=None, type=_phosphor,
+                       help=f"any case: {phosphors} (default {DEFAULT_PHOSPHOR}; boards with a fixed phosphor refuse it)")
     trace.add_argument("--from-ns", type=_int_in(0, 10**13, "--from-ns"), default=0,
                        help="start of the trace in simulated ns (default 0)")
     trace.add_argument("--to-ns", type=_int_in(0, 10**13, "--to-ns"), default=None,

@@ -60,6 +60,17 @@ def test_an_unknown_phosphor_lists_the_known_ones(capsys):
     assert "unknown phosphor 'P99'" in _refused(capsys, "demo", "--phosphor", "P99")
 
 
+@pytest.mark.parametrize("device", ["dvst", "shadow-mask", "plasma"])
+def test_a_phosphor_for_a_board_whose_phosphor_is_fixed_is_refused(capsys, tmp_path, device):
+    """The storage tube's target, the shadow mask's triads and the plasma cells have their own
+    light: asking for P7 there is refused, not silently ignored (the default is still taken)."""
+    line = _refused(capsys, "demo", "--device", device, "--headless", "--frames", "1", "--phosphor", "p7",
+                    "--screenshot", str(tmp_path / "a.png"))
+    assert "--phosphor" in line and device in line and "random-scan" in line
+    assert main(["demo", "--device", device, "--headless", "--frames", "1",
+                 "--screenshot", str(tmp_path / "b.png")]) == 0
+
+
 def test_phosphor_names_are_case_insensitive(tmp_path, capsys):
     out = tmp_path / "p7.png"
     assert main(["demo", "--headless", "--phosphor", "p7", "--frames", "2", "--size", "64",
