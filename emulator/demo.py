@@ -185,14 +185,19 @@ def cube_frame(machine: Machine, t_s: float, first: bool = False) -> None:
     from firmware.pipeline3d import Mesh, rotate
     from firmware.pipeline3d.shapes import cube
 
-    interp = _cube_interpreters[machine]
     v, f = cube(0.8)
     m = rotate(CUBE_DEG_PER_S * t_s, (0, 1, 0)) @ rotate(25.0, (1, 0, 0))
     colours = np.repeat([[0.9, 0.47, 0.16], [0.24, 0.63, 0.9], [0.47, 0.82, 0.35]], 4, axis=0)
+    _show_mesh(machine, Mesh(v @ m[:3, :3].T, f, colours=colours), first)
+
+
+def _show_mesh(machine: Machine, mesh, first: bool) -> None:
+    """``mesh`` built invisible in segment CUBE_NEXT, then swapped in for CUBE at one sync."""
+    interp = _cube_interpreters[machine]
     with machine.at_sync() as store:
         store.create_segment(CUBE_NEXT)
         store.set_visibility(CUBE_NEXT, False)
-        interp.store_mesh(Mesh(v @ m[:3, :3].T, f, colours=colours))
+        interp.store_mesh(mesh)
         store.close_segment()
         if not first:
             store.delete_segment(CUBE)
@@ -260,18 +265,9 @@ def mesh_frame(machine: Machine, t_s: float, first: bool = False, deg_per_s: flo
     """The scene's mesh turned to ``t_s`` seconds about y, double-buffered in segments 30/31."""
     from firmware.pipeline3d import Mesh, rotate
 
-    interp = _cube_interpreters[machine]
     v, f, colours = _scene_meshes[machine]
     m = rotate(deg_per_s * t_s, (0, 1, 0)) @ rotate(tilt, (1, 0, 0))
-    with machine.at_sync() as store:
-        store.create_segment(CUBE_NEXT)
-        store.set_visibility(CUBE_NEXT, False)
-        interp.store_mesh(Mesh(v @ m[:3, :3].T, f, colours=colours))
-        store.close_segment()
-        if not first:
-            store.delete_segment(CUBE)
-        store.rename_segment(CUBE_NEXT, CUBE)
-        store.set_visibility(CUBE, True)
+    _show_mesh(machine, Mesh(v @ m[:3, :3].T, f, colours=colours), first)
 
 
 def _mesh_scene(make, eye, deg_per_s: float, tilt: float):

@@ -479,6 +479,7 @@ class TcpServerChannel(ByteChannel):
         self.dropped_overflow = 0
         self.busy_reply = bytes(busy_reply)
         self._pending_in = bytearray()     # what the served host sent before it hung up (liveness check)
+        self._successor: socket.socket | None = None   # a new host accepted while the last one's bytes wait
         self._refusing = deque()           # refused connections not yet answered: (socket, give up by)
         self._closing = deque()            # refused connections answered, half-closed: (socket, close by)
 
@@ -544,30 +545,44 @@ class TcpServerChannel(ByteChannel):
         self._closing = keep
 
     def _client_alive(self) -> bool:
-        """Whether the host being served is still there (a hang-up is seen without waiting for a read)."""
-        try:
-            data = self._client.recv(READ_CHUNK_BYTES)
-        except (BlockingIOError, InterruptedError):
-            return True
-        except OSError:
-            self._drop_client()
-            return False
-        if not data:
-            self._drop_client()
-            return False
-        if len(self._pending_in) + len(data) <= MAX_BUFFER_BYTES:
+        """Whether the host being served is still there (a hang-up is seen without waiting for a
+        read): what it has sent is read on (kept in ``_pending_in`` for ``read_available`` to
+        hand over, at most MAX_BUFFER_BYTES) until its socket would block or shows its end."""
+        while len(self._pending_in) < MAX_BUFFER_BYTES:
+            try:
+                data = self._client.recv(READ_CHUNK_BYTES)
+            except (BlockingIOError, InterruptedError):
+                return True
+            except OSError:
+                self._drop_client()
+                return False
+            if not data:
+                self._drop_client()
+                return False
             self._pending_in += data
-        return True
+        return True                            # (a full buffer: alive, read on later)
 
     def _accept(self) -> None:
         while True:
-            try:
-                conn, _ = self._server.accept()
-            except (BlockingIOError, InterruptedError):
+            if self._successor is not None and self._client is None and not self._pending_in:
+                conn, self._successor = self._successor, None
+            else:
+                if self._successor is not None:
+                    return                     # (its predecessor's bytes first)
+                try:
+                    conn, _ = self._server.accept()
+                except (BlockingIOError, InterruptedError):
+                    return
+                except OSError:
+                    return
+            if self._client is not None and not self._client_alive() and self._pending_in:
+                # the host being served has just hung up, and what it sent last is still to be
+                # handed over: the new host waits for the next read, so that no byte of the old
+                # host's is taken for the new one's (and a host is never refused BUSY by a line
+                # that its predecessor, e.g. a stray HTTP client, has already left)
+                self._successor = conn
                 return
-            except OSError:
-                return
-            if self._client is not None and self._client_alive():
+            if self._client is not None:
                 self.rejected += 1             # answered when it speaks (_answer_refused)
                 try:
                     conn.setblocking(False)
@@ -617,6 +632,7 @@ class TcpServerChannel(ByteChannel):
         out = bytearray()
         if self._client is None:
             self._accept()                     # a first host
+        hung_up = False
         while self._client is not None and len(out) < MAX_BUFFER_BYTES:
             try:
                 chunk = self._client.recv(READ_CHUNK_BYTES)
@@ -624,13 +640,16 @@ class TcpServerChannel(ByteChannel):
                 break
             except OSError:
                 self._drop_client()
+                hung_up = True
                 break
             if not chunk:                      # the host hung up
                 self._drop_client()
+                hung_up = True
                 break
             out += chunk
         self._flush()
-        self._accept()                         # the next host, or a second one to turn away
+        if not (hung_up and out):              # (a host that has just hung up: its last bytes go
+            self._accept()                     # up alone; the next host is accepted next read)
         if self._refusing:
             self._answer_refused()
         if self._closing:
@@ -665,6 +684,9 @@ class TcpServerChannel(ByteChannel):
 
     def close(self) -> None:
         self._drop_client()
+        if self._successor is not None:
+            self._successor.close()
+            self._successor = None
         for conn, _ in (*self._refusing, *self._closing):
             conn.close()
         self._refusing.clear()

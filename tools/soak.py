@@ -281,12 +281,16 @@ def fuzz_campaign(deadline: float, rng: np.random.Generator, report: dict) -> No
 
     served = Served("socket://127.0.0.1:0", hello_timeout_s=1.0)
     try:
-        clients = 0
-        while time.monotonic() < deadline and not served.crashed:
+        clients = connected = 0
+        # (however short the budget, the fuzz goes on until two hostile hosts have been served,
+        # for at most 10 s more: a stray protocol or a BUSY line alone would test nothing)
+        while (time.monotonic() < deadline or connected < 2) and time.monotonic() < deadline + 10 \
+                and not served.crashed:
             host = RawHost(served.url, timeout_s=2.0)
             if rng.random() < 0.1:
                 host.garbage(b"POST / HTTP/1.1\r\nContent-Length: 9\r\n\r\n")     # a stray protocol
             elif host.connect():
+                connected += 1
                 if rng.random() < 0.8:
                     host.open()                 # most hostile hosts open the workstation first
                 for _ in range(int(rng.integers(5, 60))):
@@ -310,6 +314,7 @@ def fuzz_campaign(deadline: float, rng: np.random.Generator, report: dict) -> No
                 report["soak_crashes"] += 1
                 report["failures"].append("fuzz: a well-behaved host was not served")
         report["fuzz_clients"] = clients
+        report["fuzz_hosts_served"] = connected
         if not probe(served.url):
             report["soak_crashes"] += 1
             report["failures"].append("fuzz: the final probe was not served")
@@ -386,12 +391,13 @@ def flood_campaign(deadline: float, report: dict) -> None:
         served.close()
 
 
-def noise_workload(g, n_commands: int, seed: int = 7) -> int:
-    """Segments replaced in turn, 16 in use: DELETE, CREATE, colour, two POLYLINEs, CLOSE."""
+def noise_workload(g, n_commands: int, seed: int = 7, first_name: int = 1) -> int:
+    """Segments replaced in turn (16 in use at a time, named from ``first_name``): DELETE, CREATE,
+    colour, two POLYLINEs, CLOSE; returns the commands sent (also tests/emulator/test_line_noise)."""
     rng = np.random.default_rng(seed)
     calls = k = 0
     while calls < n_commands:
-        name = 1 + k % 16
+        name = first_name + k % 16
         if k >= 16:
             g.delete_segment(name)
             calls += 1

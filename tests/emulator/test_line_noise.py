@@ -23,10 +23,10 @@ import itertools
 import queue
 import threading
 
-import numpy as np
 import pytest
 
 from emulator import gks
+from tools.soak import noise_workload
 from emulator.machine import Machine
 from emulator.serve import serve
 from firmware.gks_errors import GKSError
@@ -47,24 +47,10 @@ def served():
     return f"emu://{name}", stop, thread, machine
 
 
-def workload(g: gks.GKS, n_commands: int, first_name: int = 1, seed: int = 7) -> int:
+def workload(g: gks.GKS, n_commands: int, first_name: int = 1) -> int:
     """Segments replaced in turn (16 in use at a time): DELETE, CREATE, colour, two POLYLINEs,
-    CLOSE; returns the commands sent."""
-    rng = np.random.default_rng(seed)
-    calls = k = 0
-    while calls < n_commands:
-        name = first_name + k % 16
-        if k >= 16:
-            g.delete_segment(name)
-            calls += 1
-        g.create_segment(name)
-        g.set_polyline_colour_index(1 + k % 3)
-        g.polyline(rng.random((3, 2)) * 0.8 + 0.1)
-        g.polyline(rng.random((2, 2)) * 0.8 + 0.1)
-        g.close_segment()
-        calls += 5
-        k += 1
-    return calls
+    CLOSE; returns the commands sent (the soak's noise campaign runs the same)."""
+    return noise_workload(g, n_commands, first_name=first_name)
 
 
 def run(n_commands: int, corrupt: float = 0.0, seed: int = 1, **open_kw):

@@ -154,6 +154,24 @@ def test_a_silent_connection_or_an_http_request_does_not_hold_the_line():
         thread.join(5)
 
 
+def test_a_host_right_after_a_stray_client_that_hung_up_is_served_not_refused_busy():
+    """A stray client (an HTTP request) that sends its bytes and hangs up at once leaves the line
+    free: the host that connects the next instant is served, every time (its predecessor's bytes
+    are handed over and refused alone, never taken for the new host's, and never held against it
+    as a line in use)."""
+    url, stop, thread, machine = start(listen="socket://127.0.0.1:0")
+    host, port = url[len("socket://"):].rsplit(":", 1)
+    try:
+        for _ in range(10):
+            stray = socket.create_connection((host, int(port)))
+            stray.sendall(b"POST / HTTP/1.1\r\nContent-Length: 9\r\n\r\n")
+            stray.close()
+            assert draw(url)[0] == [3]
+    finally:
+        stop.set()
+        thread.join(5)
+
+
 def test_a_token_is_required_when_set(monkeypatch):
     url, stop, thread, machine = start(listen="socket://127.0.0.1:0", token="s3cret")
     try:

@@ -21,7 +21,7 @@ def test_a_five_second_soak_prints_its_figures_and_finds_nothing_wrong():
     assert report["soak_crashes"] == 0 and report["undetected_corruptions"] == 0 and report["noise_1pct_ok"]
     # (a hostile host's replies may all sit behind a REQUEST it sent first, so the fuzz's replies
     # are not counted on here: the campaign's own probes, in "failures", prove the server served)
-    assert report["fuzz_clients"] >= 2 and report["fuzz_commands"] > 0 and report["soak_frames"] > 500
+    assert report["fuzz_hosts_served"] >= 2 and report["fuzz_commands"] > 0 and report["soak_frames"] > 500
     assert report["noise_commands"] >= 100 and report["noise_retransmissions"] > 0     # the noise hit
     assert report["damaged_frames"] >= 10_000                 # at least one block of 20,000 frames
     assert report["corruption_passed"] + report["damaged_frames"] >= report["corruption_frames"]
