@@ -185,21 +185,23 @@ class _SpotBlur:
         self._column = np.empty(height, dtype=np.float32)
         self.row = np.empty(width, dtype=np.float32)
 
-    def apply(self, img: np.ndarray, variance: float) -> float:
-        """Blur ``img`` (C-contiguous, at most as many rows as the buffers; same width)."""
+    def apply(self, img: np.ndarray, variance: float, variance_y: float | None = None) -> float:
+        """Blur ``img`` (C-contiguous, at most as many rows as the buffers; same width) with
+        ``variance`` along its rows and ``variance_y`` (default the same) along its columns."""
         n = img.shape[0]
         self.work = self._work[:n]
         self.column = self._column[:n]
         units, r, gain = _blur_plan(variance)
+        units_y, r_y, gain_y = (units, r, gain) if variance_y is None else _blur_plan(variance_y)
         for _ in range(units):
             self._binomial_rows(img)
         if r:
             self._three_tap_rows(img, r)
-        for _ in range(units):
+        for _ in range(units_y):
             self._binomial_columns(img)
-        if r:
-            self._three_tap_columns(img, r)
-        return gain * gain
+        if r_y:
+            self._three_tap_columns(img, r_y)
+        return gain * gain_y
 
     def _binomial_rows(self, a: np.ndarray) -> None:
         # [1, 1] to the right then [1, 1] to the left = [1, 2, 1], each one flat addition
@@ -256,6 +258,135 @@ def gaussian_blur(img: np.ndarray, sigma_px: float) -> np.ndarray:
     gain = _SpotBlur(*out.shape).apply(out, variance)
     out *= np.float32(1.0 / gain)
     return out
+
+
+# ---------------------------------------------------------------------- the picture at a size
+AREA_ROW_BLOCK = 8               # shown rows made by one product (the band of tube rows it reads)
+AREA_COLUMN_BLOCK = 16           # shown columns made by one product
+TENT_FROM = 1.5                  # tube pixels a shown pixel from which the average is a tent (below)
+
+
+def check_shown_size(size, width: int, height: int) -> tuple[int, int]:
+    """``(w, h)`` of a picture shown at ``size``: whole pixels, at least 1, at most the tube's own."""
+    try:
+        w, h = size
+    except (TypeError, ValueError):
+        raise ValueError(f"size is (width, height) in pixels, got {size!r}") from None
+    if int(w) != w or int(h) != h or not (1 <= w <= width and 1 <= h <= height):
+        raise ValueError(f"a {width} x {height} tube shows its picture at 1..{width} x 1..{height} "
+                         f"whole pixels (it is not made larger than it is), got {size!r}")
+    return int(w), int(h)
+
+
+def _area_weights(n_in: int, n_out: int, i0: int, i1: int):
+    """Rows i0..i1 of the matrix that makes ``n_in`` pixels ``n_out`` (s = n_in / n_out tube
+    pixels a shown pixel).  Returns (first, end, weights): shown pixel i is the weighted mean of
+    tube pixels first..end.
+
+    Below ``TENT_FROM`` tube pixels a shown one, shown pixel i is the mean of the light over the
+    area it covers, [i s, (i + 1) s), a tube pixel it covers in part weighted by the part (a box
+    as wide as a shown pixel: variance s^2 / 12 tube pixels^2).  From ``TENT_FROM`` on a box
+    loses too much of where within it the light fell (a spot moves by up to s / 2), so the
+    weights are a tent twice as wide, centred on the shown pixel (linear interpolation's
+    transpose: variance s^2 / 6), and the spot blur after it is narrowed by the difference
+    (``area_extra_variance``).
+    """
+    s = n_in / n_out
+    if s >= TENT_FROM:
+        first = max(0, int(math.floor((i0 - 0.5) * s)))
+        end = min(n_in, int(math.ceil((i1 + 0.5) * s)) + 1)
+        centre = (np.arange(i0, i1, dtype=np.float64)[:, None] + 0.5) * s
+        x = np.arange(first, end, dtype=np.float64)[None, :] + 0.5
+        weight = np.clip(1.0 - np.abs(x - centre) / s, 0.0, None)
+    else:
+        first = int(math.floor(i0 * s + 1e-9))
+        end = min(n_in, int(math.ceil(i1 * s - 1e-9)))
+        lo = np.arange(i0, i1, dtype=np.float64)[:, None] * s
+        x = np.arange(first, end, dtype=np.float64)[None, :]
+        weight = np.clip(np.minimum(lo + s, x + 1.0) - np.maximum(lo, x), 0.0, None)
+    return first, end, (weight / weight.sum(axis=1, keepdims=True)).astype(np.float32)
+
+
+def area_extra_variance(n_in: int, n_out: int) -> float:
+    """Variance (shown pixels^2) the averaging adds beyond a box as wide as a shown pixel."""
+    return 1.0 / 12.0 if n_out < n_in and n_in / n_out >= TENT_FROM else 0.0
+
+
+class AreaAverage:
+    """An H x W float32 picture made ``h`` x ``w`` by averaging over area (``h <= H``, ``w <= W``).
+
+    Each shown pixel is the mean of the tube's pixels under it, those it covers only in part
+    weighted by the part (a box filter as wide as a shown pixel, what a camera of coarser pixels
+    would integrate).  Separable: the rows first, then the columns, each a banded matrix product
+    done in blocks (``AREA_ROW_BLOCK``, ``AREA_COLUMN_BLOCK``) so that little of the band is zeros.
+    Light is kept: the mean of the shown picture is the mean of the tube's.
+    """
+
+    def __init__(self, height: int, width: int, h: int, w: int):
+        self.height, self.width, self.h, self.w = height, width, h, w
+        self.row_blocks = []            # (i0, i1, first tube row, end tube row, weights)
+        for i0 in range(0, h, AREA_ROW_BLOCK):
+            i1 = min(h, i0 + AREA_ROW_BLOCK)
+            self.row_blocks.append((i0, i1) + _area_weights(height, h, i0, i1))
+        self.column_blocks = []         # (j0, j1, first tube column, end tube column, weights^T)
+        for j0 in range(0, w, AREA_COLUMN_BLOCK):
+            j1 = min(w, j0 + AREA_COLUMN_BLOCK)
+            c0, c1, m = _area_weights(width, w, j0, j1)
+            self.column_blocks.append((j0, j1, c0, c1, np.ascontiguousarray(m.T)))
+        self.rows = np.empty((h, width), dtype=np.float32)
+
+    def chunks(self, most_rows: int):
+        """Row blocks grouped so that each group reads at most about ``most_rows`` tube rows:
+        ``(first tube row, end tube row, blocks)``."""
+        out, group = [], []
+        for block in self.row_blocks:
+            if group and block[3] - group[0][2] > most_rows:
+                out.append((group[0][2], group[-1][3], group))
+                group = []
+            group.append(block)
+        if group:
+            out.append((group[0][2], group[-1][3], group))
+        return out
+
+    def rows_from(self, src: np.ndarray, first: int, blocks) -> None:
+        """Shown rows of ``blocks`` from ``src``, the tube's rows from ``first`` on (all columns)."""
+        for i0, i1, r0, r1, m in blocks:
+            np.matmul(m, src[r0 - first:r1 - first], out=self.rows[i0:i1])
+
+    def columns_to(self, dst: np.ndarray) -> None:
+        """dst (h x w) = the shown rows made so far, averaged along each row."""
+        for j0, j1, c0, c1, m in self.column_blocks:
+            np.matmul(self.rows[:, c0:c1], m, out=dst[:, j0:j1])
+
+    def __call__(self, src: np.ndarray, dst: np.ndarray | None = None) -> np.ndarray:
+        """The whole H x W ``src`` averaged to h x w (into ``dst`` when given)."""
+        if dst is None:
+            dst = np.empty((self.h, self.w), dtype=np.float32)
+        self.rows_from(src, 0, self.row_blocks)
+        self.columns_to(dst)
+        return dst
+
+
+class _ShownBuffers:
+    """Work buffers of ``CRT.image`` at one shown size (kept while that size is asked for)."""
+
+    def __init__(self, crt: "CRT", w: int, h: int):
+        self.size = (w, h)
+        self.area = AreaAverage(crt.height, crt.width, h, w)
+        rows = max(16, STRIP_PIXELS // crt.width)
+        self.chunks = self.area.chunks(rows)
+        most = max(c[1] - c[0] for c in self.chunks)
+        self.comb = np.empty((most, crt.width), dtype=np.float32)
+        self.comb_term = np.empty((most, crt.width), dtype=np.float32)
+        self.acc = [np.empty((h, w), dtype=np.float32) for _ in crt.phosphor.layers]
+        self.term = np.empty((h, w), dtype=np.float32)
+        self.blur = _SpotBlur(h, w)
+        self.strip_rows = max(1, STRIP_PIXELS // w)
+        n = min(h, self.strip_rows)
+        self.index = np.empty((n, w), dtype=np.intp)
+        self.levels = np.empty((n, w), dtype="<u4")
+        self.mix = np.empty((n, w), dtype=np.float32)
+        self.mix_term = np.empty((n, w), dtype=np.float32)
 
 
 # ---------------------------------------------------------------------- the tube
@@ -327,6 +458,7 @@ class CRT:
         self.phosphor = phosphor
         self._channels = channels
         self._strip_rows = 0          # read-out work buffers, made by _strips
+        self._shown = None            # ... and those of a picture at a shown size (_ShownBuffers)
         n = len(channels)
         c, h, w = self.SPOT_CLASSES, self.height, self.width
         # banks: sort by time constant, the fastest alone if the count is odd, the rest in pairs
@@ -796,20 +928,33 @@ class CRT:
                 layers[li].fill(0.0)
         return np.maximum(layers, 0.0, out=layers)
 
-    def image(self, out: np.ndarray | None = None) -> np.ndarray:
+    def image(self, out: np.ndarray | None = None, size=None) -> np.ndarray:
         """H x W x 3 uint8: what a viewer sees at ``time_ns`` (eye integration, tone-mapped).
 
         With ``out`` (a C-contiguous H x W x 3 uint8 array) the picture is written there.
         The picture is made in strips of rows small enough to stay in the processor's cache.
+
+        With ``size=(w, h)`` (at most the tube's own pixels) the picture is the one shown
+        at that size: ``h x w x 3`` (``out`` then that shape).  The light is averaged over the
+        area of each shown pixel first (``AreaAverage``: combined channels of each spot class,
+        before the spot blur), then blurred with the spot's variance in shown pixels
+        (sigma^2 / s^2 for s tube pixels per shown pixel) and tone-mapped; so it costs what the
+        shown area costs, not the tube's, beyond the one pass that reads the tube's light.
+        It agrees with the full picture area-averaged to that size except where the tone
+        curve bends over a pixel's area (the mean of the light against the mean of the levels;
+        tests/devices/test_crt_shown_size.py states the tolerance).  The tube's own size is
+        the full picture, bit for bit.
         """
         h, w = self.height, self.width
+        if size is not None:
+            sw, sh = check_shown_size(size, w, h)
+            if (sw, sh) != (w, h):
+                return self._image_shown(out, sw, sh)
         if out is None:
             out = (np.zeros if any(self._dark_rgb) else np.empty)((h, w, 3), dtype=np.uint8)
             fresh = True
         else:
-            if (not isinstance(out, np.ndarray) or out.shape != (h, w, 3) or out.dtype != np.uint8
-                    or not out.flags.c_contiguous or not out.flags.writeable):
-                raise ValueError(f"image(out=) needs a writeable C-contiguous {h} x {w} x 3 uint8 array")
+            self._check_out(out, w, h)
             fresh = False
         layers = self.phosphor.layers
         plans = [self._plan(coefficients) for coefficients in self._eye_coef]
@@ -818,51 +963,139 @@ class CRT:
             out.fill(0)
             return out
         unit = self._exposure_scale * self._tone_scale
-        top = np.float32(TONE_LUT_SIZE - 1)
-        lut = self._tone_lut
         halo = max(plans[li][2] for li in lit)
-        # per output channel k: the lit layers that emit into it
+        mixes = self._mixes(lit, out, fresh)
+        for r0, r1, lo, hi in self._strips(halo):
+            n, a, b = r1 - r0, r0 - lo, r1 - lo
+            for li in lit:
+                self._render_rows(plans[li], unit, self._strip_acc[li][:hi - lo], lo, hi)
+            inner = [None] * len(layers)
+            for li in lit:
+                inner[li] = self._strip_acc[li][a:b]
+            self._tone_rows(out, r0, r1, inner, mixes, self._strip_index[:n], self._strip_levels[:n],
+                            self._strip_mix[:n], self._strip_term[:n])
+        return out
+
+    @staticmethod
+    def _check_out(out, w: int, h: int) -> None:
+        if (not isinstance(out, np.ndarray) or out.shape != (h, w, 3) or out.dtype != np.uint8
+                or not out.flags.c_contiguous or not out.flags.writeable):
+            raise ValueError(f"image(out=) needs a writeable C-contiguous {h} x {w} x 3 uint8 array")
+
+    def _mixes(self, lit, out: np.ndarray, fresh: bool):
+        """Per output channel k: the lit layers that emit into it (channels none does are zeroed)."""
+        layers = self.phosphor.layers
         mixes = [[(li, np.float32(layers[li].rgb[k])) for li in lit if layers[li].rgb[k] > 0]
                  for k in range(3)]
         for k in range(3):
             if not mixes[k] and not (fresh and self._dark_rgb[k]):
                 out[:, :, k] = 0
-        for r0, r1, lo, hi in self._strips(halo):
-            n, a, b = r1 - r0, r0 - lo, r1 - lo
-            index = self._strip_index[:n]
-            for li in lit:
-                self._render_rows(plans[li], unit, self._strip_acc[li][:hi - lo], lo, hi)
-            if len(layers) == 1:
-                # value -> lookup index (negative values and NaN clip to entry 0)
-                inner = self._strip_acc[0][a:b]
-                np.minimum(inner, top, out=inner)
-                np.copyto(index, inner, casting="unsafe")
-                levels = self._strip_levels[:n]
-                np.take(lut, index, out=levels, mode="clip")
-                # bytes R, G as one little-endian 16-bit word per pixel, then B
-                rg = np.ndarray((n, w), dtype="<u2", buffer=out, offset=3 * w * r0, strides=(3 * w, 3))
-                np.copyto(rg, levels, casting="unsafe")
-                if mixes[2]:
-                    np.copyto(out[r0:r1, :, 2], levels.view(np.uint8).reshape(n, w, 4)[:, :, 2])
+        return mixes
+
+    def _tone_rows(self, out, r0: int, r1: int, inner, mixes, index, levels, mix, term) -> None:
+        """Rows r0..r1 of ``out`` from the layers' rendered values ``inner`` (n x W each, changed)."""
+        n, w = r1 - r0, out.shape[1]
+        top = np.float32(TONE_LUT_SIZE - 1)
+        lut = self._tone_lut
+        if len(inner) == 1:
+            # value -> lookup index (negative values and NaN clip to entry 0)
+            rendered = inner[0]
+            np.minimum(rendered, top, out=rendered)
+            np.copyto(index, rendered, casting="unsafe")
+            np.take(lut, index, out=levels, mode="clip")
+            # bytes R, G as one little-endian 16-bit word per pixel, then B
+            rg = np.ndarray((n, w), dtype="<u2", buffer=out, offset=3 * w * r0, strides=(3 * w, 3))
+            np.copyto(rg, levels, casting="unsafe")
+            if mixes[2]:
+                np.copyto(out[r0:r1, :, 2], levels.view(np.uint8).reshape(n, w, 4)[:, :, 2])
+            return
+        # several layers: mixed per output channel, then tone-mapped channel by channel
+        byte = levels.view(np.uint8).reshape(-1)[:n * w].reshape(n, w)
+        for k in range(3):
+            if not mixes[k]:
                 continue
-            # several layers: mixed per output channel, then tone-mapped channel by channel
-            mix, term = self._strip_mix[:n], self._strip_term[:n]
-            byte = self._strip_levels.view(np.uint8).reshape(-1)[:n * w].reshape(n, w)
-            for k in range(3):
-                if not mixes[k]:
-                    continue
-                for i, (li, weight) in enumerate(mixes[k]):
-                    src = self._strip_acc[li][a:b]
-                    if i == 0:
-                        np.multiply(src, weight, out=mix)
-                    else:
-                        np.multiply(src, weight, out=term)
-                        np.add(mix, term, out=mix)
-                np.minimum(mix, top, out=mix)
-                np.copyto(index, mix, casting="unsafe")
-                np.take(lut, index, out=byte, mode="clip")
-                np.copyto(out[r0:r1, :, k], byte)
+            for i, (li, weight) in enumerate(mixes[k]):
+                src = inner[li]
+                if i == 0:
+                    np.multiply(src, weight, out=mix)
+                else:
+                    np.multiply(src, weight, out=term)
+                    np.add(mix, term, out=mix)
+            np.minimum(mix, top, out=mix)
+            np.copyto(index, mix, casting="unsafe")
+            np.take(lut, index, out=byte, mode="clip")
+            np.copyto(out[r0:r1, :, k], byte)
+
+    def _shown_buffers(self, w: int, h: int) -> _ShownBuffers:
+        if self._shown is None or self._shown.size != (w, h):
+            self._shown = _ShownBuffers(self, w, h)
+        return self._shown
+
+    def _image_shown(self, out, w: int, h: int) -> np.ndarray:
+        """``image(size=(w, h))`` below the tube's own size (see ``image``)."""
+        if out is None:
+            out = (np.zeros if any(self._dark_rgb) else np.empty)((h, w, 3), dtype=np.uint8)
+            fresh = True
+        else:
+            self._check_out(out, w, h)
+            fresh = False
+        layers = self.phosphor.layers
+        plans = [self._plan(coefficients) for coefficients in self._eye_coef]
+        lit = [li for li, plan in enumerate(plans) if plan is not None]
+        if not lit:
+            out.fill(0)
+            return out
+        buf = self._shown_buffers(w, h)
+        # variances in shown pixels along each axis (s tube pixels a shown pixel: sigma^2 / s^2)
+        fx, fy = (w / self.width) ** 2, (h / self.height) ** 2
+        ex, ey = area_extra_variance(self.width, w), area_extra_variance(self.height, h)
+        unit = self._exposure_scale * self._tone_scale
+        for li in lit:
+            live, stages, _ = plans[li]
+            blurs = [(dv * fx, dv * fy) if dv > 0 else None for _, dv, _ in stages]
+            if blurs[-1] is not None and (ex or ey):
+                # the tent's own spread stands for part of the narrowest class's blur
+                bx, by = max(0.0, blurs[-1][0] - ex), max(0.0, blurs[-1][1] - ey)
+                blurs[-1] = (bx, by) if bx > 0 or by > 0 else None
+            gains = [1.0 if v is None else _blur_plan(v[0])[2] * _blur_plan(v[1])[2] for v in blurs]
+            later = 1.0                          # gain of the passes from each stage on
+            following = []
+            for g in reversed(gains):
+                later *= g
+                following.append(later)
+            following.reverse()
+            acc = buf.acc[li]
+            for i, (k, _, _) in enumerate(stages):
+                self._area_combined(live, k, unit / following[i], buf, acc if i == 0 else buf.term)
+                if i:
+                    np.add(acc, buf.term, out=acc)
+                if blurs[i] is not None:
+                    buf.blur.apply(acc, *blurs[i])
+        mixes = self._mixes(lit, out, fresh)
+        for r0 in range(0, h, buf.strip_rows):
+            r1 = min(h, r0 + buf.strip_rows)
+            n = r1 - r0
+            inner = [None] * len(layers)
+            for li in lit:
+                inner[li] = buf.acc[li][r0:r1]
+            self._tone_rows(out, r0, r1, inner, mixes, buf.index[:n], buf.levels[:n],
+                            buf.mix[:n], buf.mix_term[:n])
         return out
+
+    def _area_combined(self, live, k: int, scale: float, buf: _ShownBuffers, dst: np.ndarray) -> None:
+        """dst (shown size) = the area average of sum_j coef_j * scale * channel j of spot class k."""
+        area = buf.area
+        for first, end, blocks in buf.chunks:
+            comb, term = buf.comb[:end - first], buf.comb_term[:end - first]
+            for i, (j, s) in enumerate(live):
+                src = self._view[j][k, first:end]
+                if i == 0:
+                    np.multiply(src, np.float32(s * scale), out=comb)
+                else:
+                    np.multiply(src, np.float32(s * scale), out=term)
+                    np.add(comb, term, out=comb)
+            area.rows_from(comb, first, blocks)
+        area.columns_to(dst)
 
     # ------------------------------------------------------------------ tube changes
     def set_phosphor(self, name) -> None:
