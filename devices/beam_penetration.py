@@ -91,8 +91,9 @@ class BeamPenetrationCRT:
     def luminance(self) -> np.ndarray:
         return self.red.luminance() + self.green.luminance()
 
-    def image(self) -> np.ndarray:
-        total = self.red.image().astype(np.uint16) + self.green.image()
+    def image(self, size=None) -> np.ndarray:
+        """H x W x 3 uint8: both layers' pictures added (``size``: shown at that size, ``CRT.image``)."""
+        total = self.red.image(size=size).astype(np.uint16) + self.green.image(size=size)
         return np.minimum(total, 255).astype(np.uint8)
 
     def set_phosphor(self, name) -> None:

@@ -33,8 +33,13 @@ class Tube(Protocol):
     def advance_to(self, t_ns: int) -> None:
         """Let the picture age to ``t_ns`` (never backwards)."""
 
-    def image(self) -> Any:
-        """H x W x 3 uint8: what a viewer sees now."""
+    def image(self, size: tuple[int, int] | None = None) -> Any:
+        """H x W x 3 uint8: what a viewer sees now.
+
+        ``size=(w, h)``, each at most the tube's own, is the picture as shown at that size,
+        h x w x 3: made at that size from the tube's light (averaged over each shown pixel's
+        area before any tone mapping), so that a small view costs what its area costs; the
+        tube's own size is the full picture.  A size larger than the tube is a ValueError."""
 
     def clear(self) -> None:
         """A dark face."""
@@ -115,3 +120,10 @@ class Board(Protocol):
 
     def listing(self, before: int, after: int) -> list[tuple[int, str, bool]]:
         """(address, assembler text, is the PC) around the program counter."""
+
+    @property
+    def screen(self) -> Any:
+        """The tube now, as a viewer sees it: H x W x 3 uint8 (C-contiguous)."""
+
+    def image(self, size: tuple[int, int] | None = None) -> Any:
+        """``screen``, or the tube shown at ``size=(w, h)`` (``Tube.image``), C-contiguous."""

@@ -367,6 +367,19 @@ class AreaAverage:
         return dst
 
 
+def shown_area(owner, height: int, width: int, size) -> tuple[AreaAverage | None, tuple[int, int]]:
+    """For a tube's ``image(size=...)``: ``(AreaAverage from height x width to size, (w, h))``,
+    the averager kept on ``owner`` while that size is asked for; ``(None, (width, height))``
+    when the size is the tube's own (the full picture).  A size it cannot show is a ValueError."""
+    w, h = check_shown_size(size, width, height)
+    if (w, h) == (width, height):
+        return None, (w, h)
+    area = owner.__dict__.get("_shown_area")
+    if area is None or (area.height, area.width, area.h, area.w) != (height, width, h, w):
+        area = owner.__dict__["_shown_area"] = AreaAverage(height, width, h, w)
+    return area, (w, h)
+
+
 class _ShownBuffers:
     """Work buffers of ``CRT.image`` at one shown size (kept while that size is asked for)."""
 

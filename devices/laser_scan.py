@@ -22,11 +22,14 @@ Figures without a source found here are assumptions, stated so: writing speed 10
 second (2.5 m/s on the 100-dpi projected screen), whole-film erase 1 s.
 
 Coordinates handed to ``write_vectors`` are view pixels (column, row from the top), as a
-display processor writes them into any tube; this module imports only numpy.
+display processor writes them into any tube; this module imports only numpy
+(and ``devices.crt.shown_area`` for the projection at a shown size).
 """
 from __future__ import annotations
 
 import numpy as np
+
+from devices.crt import shown_area
 
 # the projection lamp through clear film (warm white) and the film's dark dots: our rendering choice
 LAMP_RGB = np.array([0.96, 0.93, 0.82], dtype=np.float32)
@@ -153,14 +156,21 @@ class LaserScanFilm:
         """film_dots x film_dots bool: the dark dots (a view, do not modify)."""
         return self._dark.reshape(self.film_dots, self.film_dots)
 
-    def image(self) -> np.ndarray:
-        """H x W x 3 uint8: the projection (during an erase, the old picture bleaching away)."""
+    def image(self, size=None) -> np.ndarray:
+        """H x W x 3 uint8: the projection (during an erase, the old picture bleaching away).
+
+        With ``size=(w, h)`` (at most the projection's pixels) the projection as shown at that
+        size: each shown pixel's darkening averaged over its area, then coloured."""
         kx, ky = self.reduction
         count, fade = self._count, 1.0
         if self.is_erasing():
             count = self._bleaching
             fade = 1.0 - (self.time_ns - self.erase_start_ns) / self.erase_ns
         dark = np.minimum(count.reshape(self.height, self.width) / np.float32(max(kx, ky)), 1.0) * np.float32(fade)
+        if size is not None:
+            area, _ = shown_area(self, self.height, self.width, size)
+            if area is not None:
+                dark = area(np.ascontiguousarray(dark, dtype=np.float32))
         rgb = LAMP_RGB + (DARK_RGB - LAMP_RGB) * dark[:, :, None].astype(np.float32)
         return np.clip(rgb * 255 + 0.5, 0, 255).astype(np.uint8)
 

@@ -40,6 +40,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from devices.crt import shown_area
+
 # neon's orange glow (strongest lines 585-640 nm) on an sRGB screen: our rendering choice
 NEON_RGB = np.array([1.0, 0.45, 0.08], dtype=np.float32)
 
@@ -182,9 +184,19 @@ class PlasmaPanel:
     def lit_cells(self) -> int:
         return int(np.count_nonzero(self._cells))
 
-    def image(self) -> np.ndarray:
-        """H x W x 3 uint8: lit cells neon orange, the rest dark (steady: no refresh, no flicker)."""
+    def image(self, size=None) -> np.ndarray:
+        """H x W x 3 uint8: lit cells neon orange, the rest dark (steady: no refresh, no flicker).
+
+        With ``size=(w, h)`` (at most the panel's cells) the panel as shown at that size: the
+        lit part of each shown pixel's area, between the dark and the lit colour."""
         on = self._cells.reshape(self.height, self.width)
+        if size is not None:
+            area, (w, h) = shown_area(self, self.height, self.width, size)
+            if area is not None:
+                lit = area(on.astype(np.float32))[:, :, None]
+                off = self._off_rgb.astype(np.float32)
+                rgb = off + lit * (self._on_rgb.astype(np.float32) - off) + np.float32(0.5)
+                return np.clip(rgb, 0, 255).astype(np.uint8)
         return np.where(on[:, :, None], self._on_rgb, self._off_rgb)
 
     def clear(self) -> None:

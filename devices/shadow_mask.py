@@ -52,6 +52,8 @@ import math
 
 import numpy as np
 
+from devices.crt import shown_area
+
 GUNS = ("red", "green", "blue")
 MASK_TYPES = ("delta", "aperture_grille", "slot")
 DEFAULT_TRANSMISSION = 0.2          # typical delta-gun shadow masks pass ~15-20 % of the beam current
@@ -309,10 +311,21 @@ class ShadowMaskCRT:
             out[g] = self._state[g + 3] * np.float32(s[g + 3] * k) - self._state[g] * np.float32(s[g] * k)
         return np.maximum(out, 0.0)
 
-    def image(self) -> np.ndarray:
+    def image(self, size=None) -> np.ndarray:
         """H x W x 3 uint8: what a viewer sees.  Exposure: a full-on dot refreshed at 60 Hz
-        averages a perceived 1.0, tone-mapped by ``255 * (1 - exp(-TONE_GAIN * v))``."""
+        averages a perceived 1.0, tone-mapped by ``255 * (1 - exp(-TONE_GAIN * v))``.
+
+        With ``size=(w, h)`` (at most the tube's pixels) the picture as shown at that size:
+        each gun's perceived light averaged over each shown pixel (triads and all), then
+        tone-mapped."""
         p = self.perceived()
+        if size is not None:
+            area, (w, h) = shown_area(self, self.height, self.width, size)
+            if area is not None:
+                small = np.empty((3, h, w), dtype=np.float32)
+                for g in range(3):
+                    area(p[g], small[g])
+                p = small
         rgb = np.moveaxis(p, 0, -1) * np.float32(-TONE_GAIN * self.exposure / REFERENCE_REFRESH_HZ)
         np.exp(rgb, out=rgb)
         return np.clip(255.0 * (1.0 - rgb) + 0.5, 0, 255).astype(np.uint8)

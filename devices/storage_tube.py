@@ -58,6 +58,7 @@ import math
 
 import numpy as np
 
+from devices.crt import shown_area
 from devices.phosphor import get_phosphor
 
 __all__ = [
@@ -626,14 +627,30 @@ class StorageTube:
             flat[u] = flat[u] + light.astype(np.float32)
         return out
 
-    def image(self, out: np.ndarray | None = None) -> np.ndarray:
+    def image(self, out: np.ndarray | None = None, size=None) -> np.ndarray:
         """H x W x 3 uint8: what the eye sees at time_ns (green on dark).
 
         With ``out`` (an H x W x 3 uint8 array the caller keeps and does not
         modify), successive calls only patch what changed since the previous
         call into the same ``out``: the pixels stored since, and the fading
         light's pixels.  A stored picture is thus not redrawn every frame.
+
+        With ``size=(w, h)`` (at most the tube's pixels) the face as shown at that size,
+        h x w x 3: its light (``luminance``) averaged over each shown pixel, then coloured.
         """
+        if size is not None:
+            area, (w, h) = shown_area(self, self.height, self.width, size)
+            if area is not None:
+                level = area(self.luminance())
+                q = np.minimum(np.maximum(level, 0.0) * np.float32(255.0) + np.float32(0.5),
+                               np.float32(255.0)).astype(np.uint8)
+                if out is None:
+                    out = np.empty((h, w, 3), dtype=np.uint8)
+                elif out.shape != (h, w, 3) or out.dtype != np.uint8:
+                    raise ValueError(f"out must be a {h}x{w}x3 uint8 array")
+                for c in range(3):
+                    np.take(self._lut[c], q, out=out[:, :, c])
+                return out
         reuse = out is not None and out is self._last_out and not self._full_dirty
         if out is None:
             out = np.empty((self.height, self.width, 3), dtype=np.uint8)

@@ -8,6 +8,7 @@ tube, all on one integer simulated clock in nanoseconds::
     m.run(ns=16_666_700)       # one refresh period of simulated time
     m.step()                   # one display-processor instruction; returns its cycles
     m.screen                   # H x W x 3 uint8: what the tube shows now
+    m.image(size=(w, h))       # h x w x 3 uint8: the same shown at a smaller size, rendered at it
     m.screenshot("out.png")
 
 Nothing here reads the wall clock: the same calls give the same cycles and
@@ -227,6 +228,11 @@ class Machine:
     def screen(self) -> np.ndarray:
         """The tube at this instant, as seen by a viewer: H x W x 3 uint8 (C-contiguous)."""
         return self.board.screen
+
+    def image(self, size=None) -> np.ndarray:
+        """The tube now, as ``screen``; with ``size=(w, h)`` (at most the tube's pixels) the picture
+        as shown at that size, rendered at it (``devices.board.Tube.image``), h x w x 3 uint8."""
+        return self.board.image(size)
 
     def screenshot(self, path) -> str:
         return self.board.screenshot(path)

@@ -706,6 +706,10 @@ class TekDisplay:
     def screen(self) -> np.ndarray:
         return np.ascontiguousarray(self.terminal.screen)
 
+    def image(self, size=None) -> np.ndarray:
+        """The face as ``screen``, or shown at ``size=(w, h)`` (``StorageTube.image``)."""
+        return self.screen if size is None else np.ascontiguousarray(self.terminal.tube.image(size=size))
+
     @property
     def beam(self) -> tuple[float, float, bool]:
         p = self.terminal.parser

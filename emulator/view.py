@@ -72,6 +72,7 @@ class View:
         self.last_screenshot: str | None = None
         self._screen_key = None
         self._screen = None
+        self._native = None
 
     # ------------------------------------------------------------ speed (the pacer's)
     @property
@@ -236,17 +237,28 @@ class View:
     # ------------------------------------------------------------ pictures
     @property
     def screen_key(self):
-        """What ``screen`` was last computed for: (simulated ns, phosphor)."""
+        """What ``screen`` was last computed for: (simulated ns, phosphor, size or None)."""
         return self._screen_key
 
-    def screen(self):
-        """The tube image now (``machine.screen``), computed once per simulated instant."""
+    def screen(self, size=None):
+        """The tube image now (``machine.screen``), computed once per simulated instant; with
+        ``size=(w, h)`` (at most the tube's pixels) the picture as shown at that size
+        (``machine.image(size)``: rendered at that size, not rendered whole and scaled)."""
         m = self.machine
-        key = (m.time_ns, m.phosphor_name)
+        key = (m.time_ns, m.phosphor_name, None if size is None else tuple(size))
         if key != self._screen_key:
-            self._screen = m.screen
+            self._screen = m.screen if size is None else m.image(size)
             self._screen_key = key
+            if size is None:
+                self._native = self._screen.shape[1::-1]
         return self._screen
+
+    @property
+    def native_size(self) -> tuple[int, int]:
+        """(width, height) of the tube's own picture, in pixels."""
+        if self._native is None:
+            self._native = self.machine.screen.shape[1::-1]
+        return self._native
 
     def screenshot(self, directory) -> str:
         path = Path(directory) / f"afterglow-{self.name}-{self.machine.time_ns:012d}ns.png"

@@ -27,7 +27,9 @@ advanced by the same amounts (``View.log`` records them, for tests).
 
 A frame presents only what changed since the last one (the tiles of a tube image
 whose pixels differ from those shown, the panel lines whose text changed, the status
-line).  A window on a display (``present_ahead``; not a headless one) computes the
+line).  A tube shown smaller than its own pixels is rendered at the size it is shown
+(``Machine.image(size)``: its light averaged over each shown pixel before the tone
+curve), not rendered whole and then scaled.  A window on a display (``present_ahead``; not a headless one) computes the
 next frame's advance, tube image and scaling in a thread while the X server takes
 this one: between frames its machines are a frame ahead of the picture, and a key
 that changes how time runs (pause, speed) acts one frame later than headless.
@@ -213,6 +215,9 @@ class Window:
     nearest pixel, ~6 ms a frame cheaper for a 1024-pixel tube); while frames
     take longer than ``FRAME_BUDGET_S`` the window scales without the filter
     (``over_budget``), so a busy display file keeps the window at 60 fps.
+    ``tube_at_shown_size`` (default): a tube shown smaller than its own pixels is
+    rendered at the size it is shown (``Machine.image(size)``) rather than rendered
+    whole and scaled; a tube shown larger is rendered whole and scaled up.
     """
 
     def __init__(self, machines, *, names=None, drivers=None, link_stats=None, runners=None, input_sinks=None,
@@ -221,7 +226,7 @@ class Window:
                  speed: float = 1.0, screenshot_dir=".", record_dir=".",
                  record_limit: int = DEFAULT_RECORD_LIMIT, max_frame_s: float = DEFAULT_MAX_FRAME_S,
                  keep_log: bool = False, title: str = "Afterglow", font_px: int = 14,
-                 smooth_scaling: bool = True):
+                 smooth_scaling: bool = True, tube_at_shown_size: bool = True):
         machines = list(machines) if isinstance(machines, (list, tuple)) else [machines]
         if not machines:
             raise ValueError("a window needs at least one machine")
@@ -248,6 +253,7 @@ class Window:
         self.record_dir = Path(record_dir)
         self.max_frame_s = float(max_frame_s)
         self.smooth_scaling = bool(smooth_scaling)
+        self.tube_at_shown_size = bool(tube_at_shown_size)
         # frame time, smoothed: when a frame takes longer than FRAME_BUDGET_S, the tube is
         # scaled to fit without filtering (a tenth of the cost) until there is room again
         self.frame_s = 0.0
@@ -591,11 +597,12 @@ class Window:
                      for k in range(len(shown))]
         for i, cell in zip(shown, cells):
             v = self.views[i]
-            img = v.screen()
-            ih, iw = img.shape[:2]
-            scale = min((cell.w - 8) / iw, (cell.h - 8) / ih)
-            tw, th = max(1, int(iw * scale)), max(1, int(ih * scale))
+            nw, nh = v.native_size
+            scale = min((cell.w - 8) / nw, (cell.h - 8) / nh)
+            tw, th = max(1, int(nw * scale)), max(1, int(nh * scale))
             rect = pygame.Rect(cell.x + (cell.w - tw) // 2, cell.y + (cell.h - th) // 2, tw, th)
+            img = v.screen(self._shown_size(v, (tw, th)))
+            ih, iw = img.shape[:2]
             smooth = self.smooth_scaling and not self.over_budget
             overlays = len(self.views) > 1 or self._has_overlays(v)
             key = ("tube", i)
@@ -638,14 +645,22 @@ class Window:
     def _prepare_tube(self, i: int) -> None:
         """Ahead of drawing (``_Ahead``): view i's tube image, scaled to the size it was shown at
         last, and the boxes where it differs from what is shown."""
-        img = self.views[i].screen()
         last = self._shown.get(("tube", i))
         if last is None:
             return
         rect, smooth = last["rect"], last["smooth"]
+        img = self.views[i].screen(self._shown_size(self.views[i], rect.size))
         boxes = changed_boxes(img, last["image"]) if last["image"].shape == img.shape else None
         scaled = self._scaled(img, rect.size, smooth) if boxes is None or boxes else None
         self._prepared[i] = (img, rect.size, smooth, scaled, boxes, self.views[i].screen_key)
+
+    def _shown_size(self, v: View, size):
+        """The size to ask the tube's picture at, shown at ``size``: that size when it is smaller
+        than the tube's own (``tube_at_shown_size``), else None (the whole picture, scaled)."""
+        nw, nh = v.native_size
+        if self.tube_at_shown_size and size[0] <= nw and size[1] <= nh and tuple(size) != (nw, nh):
+            return tuple(size)
+        return None
 
     @staticmethod
     def _scaled(img: np.ndarray, size, smooth: bool):

@@ -128,6 +128,12 @@ class BoardBase:
         """The tube at this instant, as seen by a viewer: H x W x 3 uint8 (C-contiguous)."""
         return np.ascontiguousarray(self.crt.image(), dtype=np.uint8)
 
+    def image(self, size=None) -> np.ndarray:
+        """The tube as ``screen``, or shown at ``size=(w, h)``: h x w x 3 uint8 (``Tube.image``)."""
+        if size is None:
+            return self.screen
+        return np.ascontiguousarray(self.crt.image(size=size), dtype=np.uint8)
+
     def screenshot(self, path) -> str:
         return str(write_png(path, self.screen))
 
