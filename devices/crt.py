@@ -263,6 +263,7 @@ def gaussian_blur(img: np.ndarray, sigma_px: float) -> np.ndarray:
 # ---------------------------------------------------------------------- the picture at a size
 AREA_ROW_BLOCK = 8               # shown rows made by one product (the band of tube rows it reads)
 AREA_COLUMN_BLOCK = 16           # shown columns made by one product
+BLAS_ONE_THREAD = 200_000        # multiply-adds of a matrix product below OpenBLAS's threading threshold
 TENT_FROM = 1.5                  # tube pixels a shown pixel from which the average is a tent (below)
 
 
@@ -356,7 +357,11 @@ class AreaAverage:
     def columns_to(self, dst: np.ndarray) -> None:
         """dst (h x w) = the shown rows made so far, averaged along each row."""
         for j0, j1, c0, c1, m in self.column_blocks:
-            np.matmul(self.rows[:, c0:c1], m, out=dst[:, j0:j1])
+            # products kept under OpenBLAS's threading threshold (m * n * k < 2^18): two threads
+            # spinning for a share of a product this small cost more than they bring
+            step = max(1, BLAS_ONE_THREAD // max(1, (j1 - j0) * (c1 - c0)))
+            for i0 in range(0, self.h, step):
+                np.matmul(self.rows[i0:i0 + step, c0:c1], m, out=dst[i0:i0 + step, j0:j1])
 
     def __call__(self, src: np.ndarray, dst: np.ndarray | None = None) -> np.ndarray:
         """The whole H x W ``src`` averaged to h x w (into ``dst`` when given)."""
@@ -391,15 +396,30 @@ class _ShownBuffers:
         most = max(c[1] - c[0] for c in self.chunks)
         self.comb = np.empty((most, crt.width), dtype=np.float32)
         self.comb_term = np.empty((most, crt.width), dtype=np.float32)
-        self.acc = [np.empty((h, w), dtype=np.float32) for _ in crt.phosphor.layers]
-        self.term = np.empty((h, w), dtype=np.float32)
-        self.blur = _SpotBlur(h, w)
+        # each layer's spot classes, area-averaged (widest first), then blurred in strips
+        self.classes = [[np.empty((h, w), dtype=np.float32) for _ in range(crt.SPOT_CLASSES)]
+                        for _ in crt.phosphor.layers]
         self.strip_rows = max(1, STRIP_PIXELS // w)
+        self.need = 0
+        self.w, self.h = w, h
         n = min(h, self.strip_rows)
         self.index = np.empty((n, w), dtype=np.intp)
         self.levels = np.empty((n, w), dtype="<u4")
         self.mix = np.empty((n, w), dtype=np.float32)
         self.mix_term = np.empty((n, w), dtype=np.float32)
+
+    def strips(self, halo: int, layers: int):
+        """Row ranges ``(r0, r1, lo, hi)`` of the shown picture, as ``CRT._strips``."""
+        rows, h = self.strip_rows, self.h
+        need = min(h, rows + 2 * halo)
+        if self.need < need:
+            self.acc = [np.empty((need, self.w), dtype=np.float32) for _ in range(layers)]
+            self.term = np.empty((need, self.w), dtype=np.float32)
+            self.blur = _SpotBlur(need, self.w)
+            self.need = need
+        for r0 in range(0, h, rows):
+            r1 = min(h, r0 + rows)
+            yield r0, r1, max(0, r0 - halo), min(h, r1 + halo)
 
 
 # ---------------------------------------------------------------------- the tube
@@ -1063,6 +1083,8 @@ class CRT:
         fx, fy = (w / self.width) ** 2, (h / self.height) ** 2
         ex, ey = area_extra_variance(self.width, w), area_extra_variance(self.height, h)
         unit = self._exposure_scale * self._tone_scale
+        shown = {}                     # layer -> its stages: (area-averaged class, blur or None)
+        halo = 0
         for li in lit:
             live, stages, _ = plans[li]
             blurs = [(dv * fx, dv * fy) if dv > 0 else None for _, dv, _ in stages]
@@ -1070,27 +1092,33 @@ class CRT:
                 # the tent's own spread stands for part of the narrowest class's blur
                 bx, by = max(0.0, blurs[-1][0] - ex), max(0.0, blurs[-1][1] - ey)
                 blurs[-1] = (bx, by) if bx > 0 or by > 0 else None
-            gains = [1.0 if v is None else _blur_plan(v[0])[2] * _blur_plan(v[1])[2] for v in blurs]
+            plan_y = [None if v is None else _blur_plan(v[1]) for v in blurs]
+            gains = [1.0 if v is None else _blur_plan(v[0])[2] * py[2] for v, py in zip(blurs, plan_y)]
+            halo = max(halo, sum(py[0] + (1 if py[1] else 0) for py in plan_y if py is not None))
             later = 1.0                          # gain of the passes from each stage on
             following = []
             for g in reversed(gains):
                 later *= g
                 following.append(later)
             following.reverse()
-            acc = buf.acc[li]
+            shown[li] = []
             for i, (k, _, _) in enumerate(stages):
-                self._area_combined(live, k, unit / following[i], buf, acc if i == 0 else buf.term)
-                if i:
-                    np.add(acc, buf.term, out=acc)
-                if blurs[i] is not None:
-                    buf.blur.apply(acc, *blurs[i])
+                self._area_combined(live, k, unit / following[i], buf, buf.classes[li][i])
+                shown[li].append((buf.classes[li][i], blurs[i]))
         mixes = self._mixes(lit, out, fresh)
-        for r0 in range(0, h, buf.strip_rows):
-            r1 = min(h, r0 + buf.strip_rows)
-            n = r1 - r0
+        for r0, r1, lo, hi in buf.strips(halo, len(layers)):
+            n, a, b = r1 - r0, r0 - lo, r1 - lo
             inner = [None] * len(layers)
             for li in lit:
-                inner[li] = buf.acc[li][r0:r1]
+                acc = buf.acc[li][:hi - lo]
+                for i, (src, blur) in enumerate(shown[li]):
+                    if i == 0:
+                        np.copyto(acc, src[lo:hi])
+                    else:
+                        np.add(acc, src[lo:hi], out=acc)
+                    if blur is not None:
+                        buf.blur.apply(acc, *blur)
+                inner[li] = acc[a:b]
             self._tone_rows(out, r0, r1, inner, mixes, buf.index[:n], buf.levels[:n],
                             buf.mix[:n], buf.mix_term[:n])
         return out
@@ -1098,14 +1126,26 @@ class CRT:
     def _area_combined(self, live, k: int, scale: float, buf: _ShownBuffers, dst: np.ndarray) -> None:
         """dst (shown size) = the area average of sum_j coef_j * scale * channel j of spot class k."""
         area = buf.area
+        # channels sharing a bank are combined in one product: its (real, imaginary) pairs
+        # times (coefficient, coefficient), one pass over the bank instead of three
+        coef = {j: s * scale for j, s in live}
+        terms = []
+        for b, chs in enumerate(self._bank_channels):
+            mine = [j for j in chs if j in coef]
+            if len(mine) == 2:
+                terms.append((b, np.array([coef[chs[0]], coef[chs[1]]], dtype=np.float32)))
+            elif mine:
+                terms.append((mine[0], np.float32(coef[mine[0]])))
         for first, end, blocks in buf.chunks:
             comb, term = buf.comb[:end - first], buf.comb_term[:end - first]
-            for i, (j, s) in enumerate(live):
-                src = self._view[j][k, first:end]
-                if i == 0:
-                    np.multiply(src, np.float32(s * scale), out=comb)
+            for i, (which, c) in enumerate(terms):
+                dst_i = comb if i == 0 else term
+                if isinstance(c, np.ndarray):
+                    pairs = self._bank_data[which][k, first:end].view(np.float32).reshape(-1, 2)
+                    np.matmul(pairs, c, out=dst_i.reshape(-1))
                 else:
-                    np.multiply(src, np.float32(s * scale), out=term)
+                    np.multiply(self._view[which][k, first:end], c, out=dst_i)
+                if i:
                     np.add(comb, term, out=comb)
             area.rows_from(comb, first, blocks)
         area.columns_to(dst)

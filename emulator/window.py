@@ -190,6 +190,7 @@ class _Ahead:
         self._thread.start()
 
     def _run(self) -> None:
+        cpu = time.thread_time()
         try:
             w = self._window
             self._done = w.advance(self._wall_dt_s)
@@ -197,6 +198,8 @@ class _Ahead:
                 w._prepare_tube(i)
         except BaseException as e:        # handed to the window's thread by result()
             self._error = e
+        finally:
+            self._window.ahead_cpu_s += time.thread_time() - cpu
 
     def result(self) -> list[int]:
         self._thread.join()
@@ -284,6 +287,7 @@ class Window:
         self.present_ahead = not self.headless
         self._ahead = None
         self._prepared: dict = {}       # view -> its tube made ready ahead (_prepare_tube)
+        self.ahead_cpu_s = 0.0          # processor time the frames computed ahead took, in all
 
     @staticmethod
     def _load_font(px: int):

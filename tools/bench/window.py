@@ -10,9 +10,15 @@
   (``CRT.image``: the eye-integrated, tone-mapped tube image).
 * ``advance_ms_2k``: milliseconds per frame running the machine 1/60 s.
 * ``draw_other_ms_2k``: the rest of a frame (scaling, blitting, panels, flip).
+* ``frame_cpu_ms_2k``: processor time of one frame, all threads (``time.process_time``).
 * ``window_fps_2k_x11``: the same frames *presented* on a real X server (Xvfb at 1400 x 900,
   the window 1400 x 900): what a user sees in the status line. ``None`` with
   ``window_x11_reason`` when no X server can be started (Debian's xvfb is not installed).
+* ``worker_cpu_ms_2k_x11``: of a frame on Xvfb, the processor time of the thread that
+  computes the next frame while this one is presented (advance, tube image, changed tiles).
+* ``..._whole_scaled``: the same figures, in the same run, of a window that renders the
+  tube whole (1024 x 1024) and scales it to the size shown (``tube_at_shown_size=False``,
+  what the window did before it rendered the tube at the size it shows it).
 """
 from __future__ import annotations
 
@@ -65,17 +71,17 @@ def build_machine():
     return m
 
 
-def measure(headless: bool = True, size=(1280, 800)) -> dict:
+def measure(headless: bool = True, size=(1280, 800), tube_at_shown_size: bool = True) -> dict:
     from emulator.window import Window
 
     m = build_machine()
-    win = Window([m], headless=headless, size=size, panels=True)
+    win = Window([m], headless=headless, size=size, panels=True, tube_at_shown_size=tube_at_shown_size)
     spent = {"image": 0.0, "advance": 0.0}
 
     def timed(fn, what):
-        def wrapper(*args):
+        def wrapper(*args, **kwargs):
             t0 = time.perf_counter()
-            result = fn(*args)
+            result = fn(*args, **kwargs)
             spent[what] += time.perf_counter() - t0
             return result
         return wrapper
@@ -84,10 +90,13 @@ def measure(headless: bool = True, size=(1280, 800)) -> dict:
         win.run(frames=5)                       # warm up: frame trace recorded, fonts cached
         m.crt.image = timed(m.crt.image, "image")
         m.run_until = timed(m.run_until, "advance")
+        ahead0 = win.ahead_cpu_s
+        cpu0 = time.process_time()
         t0 = time.perf_counter()
         for _ in range(FRAMES):
             win.frame(1.0 / 60.0)
         wall = time.perf_counter() - t0
+        cpu = time.process_time() - cpu0
         frame_ms = wall / FRAMES * 1e3
         image_ms = spent["image"] / FRAMES * 1e3
         advance_ms = spent["advance"] / FRAMES * 1e3
@@ -96,13 +105,16 @@ def measure(headless: bool = True, size=(1280, 800)) -> dict:
             "tube_image_ms_2k": image_ms,
             "advance_ms_2k": advance_ms,
             "draw_other_ms_2k": frame_ms - image_ms - advance_ms,
+            "frame_cpu_ms_2k": cpu / FRAMES * 1e3,
+            "worker_cpu_ms_2k": (win.ahead_cpu_s - ahead0) / FRAMES * 1e3,
+            "tube_shown": list(win._tiles[0][1].size),
         }
     finally:
         win.close()
 
 
-def _x11_fps() -> tuple[float | None, str]:
-    """``window_fps_2k`` measured in a child process on an Xvfb display of 1400 x 900."""
+def _x11(tube_at_shown_size: bool = True) -> tuple[dict | None, str]:
+    """``measure`` in a child process on an Xvfb display of 1400 x 900 (window 1400 x 900)."""
     import json
     import shutil
     import subprocess
@@ -119,20 +131,37 @@ def _x11_fps() -> tuple[float | None, str]:
             return None, "Xvfb did not start"
         env = dict(os.environ, DISPLAY=display, SDL_VIDEODRIVER="x11")
         code = ("import json; from tools.bench.window import measure; "
-                "print(json.dumps(measure(headless=False, size=(1400, 900))))")
+                f"print(json.dumps(measure(headless=False, size=(1400, 900), tube_at_shown_size={tube_at_shown_size})))")
         out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
         if out.returncode != 0:
             return None, "the window did not open on Xvfb: " + out.stderr.strip().splitlines()[-1:][0]
-        return json.loads(out.stdout.strip().splitlines()[-1])["window_fps_2k"], ""
+        return json.loads(out.stdout.strip().splitlines()[-1]), ""
     finally:
         xvfb.terminate()
         xvfb.wait(timeout=10)
 
 
+def _x11_fps() -> tuple[float | None, str]:
+    """``window_fps_2k`` measured on an Xvfb display of 1400 x 900 (None and why, without one)."""
+    result, reason = _x11()
+    return (None if result is None else result["window_fps_2k"]), reason
+
+
 def run() -> dict:
     result = measure()
-    fps, reason = _x11_fps()
-    result["window_fps_2k_x11"] = fps
-    if fps is None:
+    whole = measure(tube_at_shown_size=False)
+    result["window_fps_2k_whole_scaled"] = whole["window_fps_2k"]
+    result["frame_cpu_ms_2k_whole_scaled"] = whole["frame_cpu_ms_2k"]
+    x11, reason = _x11()
+    result["window_fps_2k_x11"] = None if x11 is None else x11["window_fps_2k"]
+    if x11 is None:
         result["window_x11_reason"] = reason
+        return result
+    result["worker_cpu_ms_2k_x11"] = x11["worker_cpu_ms_2k"]
+    result["frame_cpu_ms_2k_x11"] = x11["frame_cpu_ms_2k"]
+    result["tube_shown_x11"] = x11["tube_shown"]
+    x11_whole, _ = _x11(tube_at_shown_size=False)
+    if x11_whole is not None:
+        result["window_fps_2k_x11_whole_scaled"] = x11_whole["window_fps_2k"]
+        result["worker_cpu_ms_2k_x11_whole_scaled"] = x11_whole["worker_cpu_ms_2k"]
     return result
