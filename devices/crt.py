@@ -279,7 +279,7 @@ def check_shown_size(size, width: int, height: int) -> tuple[int, int]:
     return int(w), int(h)
 
 
-def _area_weights(n_in: int, n_out: int, i0: int, i1: int):
+def _area_weights(n_in: int, n_out: int, i0: int, i1: int, tent_from: float = math.inf):
     """Rows i0..i1 of the matrix that makes ``n_in`` pixels ``n_out`` (s = n_in / n_out tube
     pixels a shown pixel).  Returns (first, end, weights): shown pixel i is the weighted mean of
     tube pixels first..end.
@@ -290,10 +290,11 @@ def _area_weights(n_in: int, n_out: int, i0: int, i1: int):
     loses too much of where within it the light fell (a spot moves by up to s / 2), so the
     weights are a tent twice as wide, centred on the shown pixel (linear interpolation's
     transpose: variance s^2 / 6), and the spot blur after it is narrowed by the difference
-    (``area_extra_variance``).
+    (``area_extra_variance``).  (The CRT's read-out does this, ``tent_from=TENT_FROM``; a
+    picture with no blur after it to narrow keeps the box: the default.)
     """
     s = n_in / n_out
-    if s >= TENT_FROM:
+    if s >= tent_from:
         first = max(0, int(math.floor((i0 - 0.5) * s)))
         end = min(n_in, int(math.ceil((i1 + 0.5) * s)) + 1)
         centre = (np.arange(i0, i1, dtype=np.float64)[:, None] + 0.5) * s
@@ -318,21 +319,21 @@ class AreaAverage:
 
     Each shown pixel is the mean of the tube's pixels under it, those it covers only in part
     weighted by the part (a box filter as wide as a shown pixel, what a camera of coarser pixels
-    would integrate).  Separable: the rows first, then the columns, each a banded matrix product
+    would integrate; from ``tent_from`` tube pixels a shown one, a tent: ``_area_weights``).  Separable: the rows first, then the columns, each a banded matrix product
     done in blocks (``AREA_ROW_BLOCK``, ``AREA_COLUMN_BLOCK``) so that little of the band is zeros.
     Light is kept: the mean of the shown picture is the mean of the tube's.
     """
 
-    def __init__(self, height: int, width: int, h: int, w: int):
+    def __init__(self, height: int, width: int, h: int, w: int, tent_from: float = math.inf):
         self.height, self.width, self.h, self.w = height, width, h, w
         self.row_blocks = []            # (i0, i1, first tube row, end tube row, weights)
         for i0 in range(0, h, AREA_ROW_BLOCK):
             i1 = min(h, i0 + AREA_ROW_BLOCK)
-            self.row_blocks.append((i0, i1) + _area_weights(height, h, i0, i1))
+            self.row_blocks.append((i0, i1) + _area_weights(height, h, i0, i1, tent_from))
         self.column_blocks = []         # (j0, j1, first tube column, end tube column, weights^T)
         for j0 in range(0, w, AREA_COLUMN_BLOCK):
             j1 = min(w, j0 + AREA_COLUMN_BLOCK)
-            c0, c1, m = _area_weights(width, w, j0, j1)
+            c0, c1, m = _area_weights(width, w, j0, j1, tent_from)
             self.column_blocks.append((j0, j1, c0, c1, np.ascontiguousarray(m.T)))
         self.rows = np.empty((h, width), dtype=np.float32)
 
@@ -390,7 +391,7 @@ class _ShownBuffers:
 
     def __init__(self, crt: "CRT", w: int, h: int):
         self.size = (w, h)
-        self.area = AreaAverage(crt.height, crt.width, h, w)
+        self.area = AreaAverage(crt.height, crt.width, h, w, TENT_FROM)
         rows = max(16, STRIP_PIXELS // crt.width)
         self.chunks = self.area.chunks(rows)
         most = max(c[1] - c[0] for c in self.chunks)
