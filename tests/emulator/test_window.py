@@ -644,3 +644,53 @@ def test_presenting_ahead_shows_the_same_frames(make_window):
         win.close()
     assert shots[0][0] == shots[1][0] and shots[1][1] == shots[0][1] + shots[0][0][-1][0]
     assert np.array_equal(shots[0][2], shots[1][2])
+
+
+def _box_scaled(full, w, h):
+    """The full picture averaged over the area of each of w x h shown pixels (float64)."""
+    def box(n_in, n_out):
+        s = n_in / n_out
+        lo = np.arange(n_out)[:, None] * s
+        x = np.arange(n_in)[None, :]
+        return np.clip(np.minimum(lo + s, x + 1.0) - np.maximum(lo, x), 0.0, None) / s
+    ry, rx = box(full.shape[0], h), box(full.shape[1], w)
+    return np.stack([ry @ full[:, :, k].astype(np.float64) @ rx.T for k in range(3)], axis=-1)
+
+
+@pytest.mark.parametrize("device", __import__("emulator.registry", fromlist=["names"]).names())
+def test_a_tube_shown_smaller_than_its_pixels_is_rendered_at_the_size_shown(make_window, device):
+    """The window asks the tube for its picture at the size of the rectangle it shows it in
+    (``Machine.image(size)``) and blits that unscaled; the picture is the whole one averaged
+    over each shown pixel (mean within a level; where the tone curve bends, brighter)."""
+    m = Machine(device=device)
+    win = make_window([m], drivers=W.demo_driver(30), panels=False)
+    W.demo_setup(m)
+    for _ in range(4):
+        win.frame(1 / 60)
+    _, rect = win._tiles[0]
+    nw, nh = win.view.native_size
+    assert rect.w < nw and rect.h < nh
+    assert win.view.screen_key[2] == rect.size
+    shown = m.image(rect.size)
+    assert shown.shape == (rect.h, rect.w, 3)
+    on_window = pygame.surfarray.array3d(win.surface)[rect.x:rect.right, rect.y:rect.bottom].transpose(1, 0, 2)
+    assert np.array_equal(on_window, shown)
+    d = shown.astype(np.float64) - _box_scaled(m.screen, rect.w, rect.h)
+    assert np.abs(d).mean() <= 1.0 and d.mean() >= -0.1, (np.abs(d).mean(), d.mean())
+    assert np.array_equal(m.image((nw, nh)), m.screen)
+
+
+def test_a_window_can_still_scale_the_whole_tube(make_window):
+    """``tube_at_shown_size=False``: the whole picture, scaled by pygame (the old way; the
+    benchmark's comparison); a tube shown larger than its pixels is always scaled up."""
+    m = Machine(width=1024, height=1024)
+    W.demo_setup(m)
+    win = make_window([m], drivers=W.demo_driver(30), tube_at_shown_size=False)
+    for _ in range(3):
+        win.frame(1 / 60)
+    assert win.view.screen_key[2] is None
+    small = small_machine()
+    win2 = make_window([small])
+    win2.frame(1 / 60)
+    _, rect = win2._tiles[0]
+    assert rect.w > 256 and win2.view.screen_key[2] is None
