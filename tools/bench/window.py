@@ -152,6 +152,7 @@ def run() -> dict:
     whole = measure(tube_at_shown_size=False)
     result["window_fps_2k_whole_scaled"] = whole["window_fps_2k"]
     result["frame_cpu_ms_2k_whole_scaled"] = whole["frame_cpu_ms_2k"]
+    result["tube_image_ms_2k_whole_scaled"] = whole["tube_image_ms_2k"]
     x11, reason = _x11()
     result["window_fps_2k_x11"] = None if x11 is None else x11["window_fps_2k"]
     if x11 is None:
