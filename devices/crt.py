@@ -9,6 +9,7 @@ Contract (docs/architecture.md)::
     crt.luminance()              # H x W float32, instantaneous emitted light (linear)
     crt.image()                  # H x W x 3 uint8, what an eye or a camera sees
     crt.image(out=buffer)        #   ... written into a caller's H x W x 3 uint8 array
+    crt.image(size=(w, h))       # h x w x 3 uint8, the picture as shown at that size (w <= W, h <= H)
     crt.set_phosphor(name); crt.clear()
 
 How the tube keeps its state
@@ -93,6 +94,18 @@ swings within each frame (the integrator forgets 80 % of a flash in 1/30 s):
 that swing is the flicker a viewer sees. The curve is applied through a
 lookup table of ``TONE_LUT_SIZE`` steps (within one 8-bit level of the
 curve), far cheaper than an exponential per pixel and channel.
+
+The picture at the size it is shown
+-----------------------------------
+``image(size=(w, h))`` makes the picture a window shows in w x h pixels without making the
+full one: each spot class's channels are combined at the tube's resolution (the one pass
+that reads them), averaged over the area of each shown pixel (``AreaAverage``: a box as
+wide as a shown pixel below ``TENT_FROM`` tube pixels a shown one, a tent above, whose
+extra spread the narrowest class's blur gives up), blurred with the spot's variance in
+shown pixels (sigma^2 / s^2) and tone-mapped at the shown size.  Averaging the light
+before the tone curve is what an eye does with detail it cannot resolve; it makes the
+picture a little brighter than the full one averaged level by level where the curve bends
+within a shown pixel (tests/devices/test_crt_shown_size.py states by how much).
 """
 from __future__ import annotations
 
