@@ -327,6 +327,41 @@ def area_extra_variance(n_in: int, n_out: int) -> float:
     return 1.0 / 12.0 if n_out < n_in and n_in / n_out >= TENT_FROM else 0.0
 
 
+def _spot_taps(variance: float) -> np.ndarray:
+    """The normalised taps of ``_SpotBlur`` for ``variance`` along one axis (float64)."""
+    units, r, gain = _blur_plan(variance)
+    k = np.ones(1)
+    for _ in range(units):
+        k = np.convolve(k, [1.0, 2.0, 1.0])
+    if r:
+        k = np.convolve(k, [r, 1.0, r])
+    return k / gain
+
+
+def _blur_matrix(n: int, variance: float) -> np.ndarray:
+    """n x n: ``_SpotBlur``'s passes along one axis of n pixels as a matrix (normalised), each
+    pass losing what it carries beyond the edge as the passes do (symmetric: the passes are
+    polynomials of one tridiagonal matrix)."""
+    eye = np.eye(n, dtype=np.float32)
+    gain = _SpotBlur(n, n).apply(eye, variance, 0.0)
+    return eye.astype(np.float64) / gain
+
+
+def _blurred_area_weights(n_in: int, n_out: int, i0: int, i1: int, tent_from: float, variance: float,
+                          blur: np.ndarray | None = None):
+    """``_area_weights`` followed by the spot blur of ``variance`` (shown pixels^2) along the
+    same axis, as one matrix: rows i0..i1 of B R, B = ``blur`` (``_blur_matrix``)."""
+    if variance <= 0.0:
+        return _area_weights(n_in, n_out, i0, i1, tent_from)
+    c = len(_spot_taps(variance)) // 2
+    e0, e1 = max(0, i0 - c), min(n_out, i1 + c)
+    first, end, base = _area_weights(n_in, n_out, e0, e1, tent_from)
+    weights = blur[i0:i1, e0:e1] @ base.astype(np.float64)
+    used = np.flatnonzero(weights.any(axis=0))
+    a, b = int(used[0]), int(used[-1]) + 1
+    return first + a, first + b, weights[:, a:b].astype(np.float32)
+
+
 class AreaAverage:
     """An H x W float32 picture made ``h`` x ``w`` by averaging over area (``h <= H``, ``w <= W``).
 
@@ -334,21 +369,26 @@ class AreaAverage:
     weighted by the part (a box filter as wide as a shown pixel, what a camera of coarser pixels
     would integrate; from ``tent_from`` tube pixels a shown one, a tent: ``_area_weights``).  Separable: the rows first, then the columns, each a banded matrix product
     done in blocks (``AREA_ROW_BLOCK``, ``AREA_COLUMN_BLOCK``) so that little of the band is zeros.
-    Light is kept: the mean of the shown picture is the mean of the tube's.
+    Light is kept: the mean of the shown picture is the mean of the tube's.  With ``blur_x``,
+    ``blur_y`` (shown pixels^2) the spot blur the picture gets after the averaging is folded
+    into the same products (``_blurred_area_weights``): a blurred picture at no extra pass.
     """
 
-    def __init__(self, height: int, width: int, h: int, w: int, tent_from: float = math.inf):
+    def __init__(self, height: int, width: int, h: int, w: int, tent_from: float = math.inf,
+                 blur_x: float = 0.0, blur_y: float = 0.0, rows: np.ndarray | None = None):
         self.height, self.width, self.h, self.w = height, width, h, w
+        by = _blur_matrix(h, blur_y) if blur_y > 0 else None
+        bx = _blur_matrix(w, blur_x) if blur_x > 0 else None
         self.row_blocks = []            # (i0, i1, first tube row, end tube row, weights)
         for i0 in range(0, h, AREA_ROW_BLOCK):
             i1 = min(h, i0 + AREA_ROW_BLOCK)
-            self.row_blocks.append((i0, i1) + _area_weights(height, h, i0, i1, tent_from))
+            self.row_blocks.append((i0, i1) + _blurred_area_weights(height, h, i0, i1, tent_from, blur_y, by))
         self.column_blocks = []         # (j0, j1, first tube column, end tube column, weights^T)
         for j0 in range(0, w, AREA_COLUMN_BLOCK):
             j1 = min(w, j0 + AREA_COLUMN_BLOCK)
-            c0, c1, m = _area_weights(width, w, j0, j1, tent_from)
+            c0, c1, m = _blurred_area_weights(width, w, j0, j1, tent_from, blur_x, bx)
             self.column_blocks.append((j0, j1, c0, c1, np.ascontiguousarray(m.T)))
-        self.rows = np.empty((h, width), dtype=np.float32)
+        self.rows = np.empty((h, width), dtype=np.float32) if rows is None else rows
 
     def chunks(self, most_rows: int):
         """Row blocks grouped so that each group reads at most about ``most_rows`` tube rows:
@@ -404,36 +444,34 @@ class _ShownBuffers:
 
     def __init__(self, crt: "CRT", w: int, h: int):
         self.size = (w, h)
-        self.area = AreaAverage(crt.height, crt.width, h, w, TENT_FROM)
-        rows = max(16, STRIP_PIXELS // crt.width)
-        self.chunks = self.area.chunks(rows)
-        most = max(c[1] - c[0] for c in self.chunks)
-        self.comb = np.empty((most, crt.width), dtype=np.float32)
-        self.comb_term = np.empty((most, crt.width), dtype=np.float32)
-        # each layer's spot classes, area-averaged (widest first), then blurred in strips
-        self.classes = [[np.empty((h, w), dtype=np.float32) for _ in range(crt.SPOT_CLASSES)]
-                        for _ in crt.phosphor.layers]
+        self.height, self.width = crt.height, crt.width
+        self.rows = np.empty((h, crt.width), dtype=np.float32)
+        self.chunk_rows = max(16, STRIP_PIXELS // crt.width)
+        self.areas = {}                 # (blur_x, blur_y) -> (AreaAverage, its chunks)
+        self.comb = self.comb_term = np.empty((0, crt.width), dtype=np.float32)
+        self.acc = [np.empty((h, w), dtype=np.float32) for _ in crt.phosphor.layers]
+        self.term = np.empty((h, w), dtype=np.float32)
         self.strip_rows = max(1, STRIP_PIXELS // w)
-        self.need = 0
-        self.w, self.h = w, h
         n = min(h, self.strip_rows)
         self.index = np.empty((n, w), dtype=np.intp)
         self.levels = np.empty((n, w), dtype="<u4")
         self.mix = np.empty((n, w), dtype=np.float32)
         self.mix_term = np.empty((n, w), dtype=np.float32)
 
-    def strips(self, halo: int, layers: int):
-        """Row ranges ``(r0, r1, lo, hi)`` of the shown picture, as ``CRT._strips``."""
-        rows, h = self.strip_rows, self.h
-        need = min(h, rows + 2 * halo)
-        if self.need < need:
-            self.acc = [np.empty((need, self.w), dtype=np.float32) for _ in range(layers)]
-            self.term = np.empty((need, self.w), dtype=np.float32)
-            self.blur = _SpotBlur(need, self.w)
-            self.need = need
-        for r0 in range(0, h, rows):
-            r1 = min(h, r0 + rows)
-            yield r0, r1, max(0, r0 - halo), min(h, r1 + halo)
+    def area(self, blur_x: float, blur_y: float):
+        """The averaging with a spot blur folded in, and its row chunks (made once per blur)."""
+        key = (round(blur_x, 9), round(blur_y, 9))
+        got = self.areas.get(key)
+        if got is None:
+            w, h = self.size
+            area = AreaAverage(self.height, self.width, h, w, TENT_FROM, blur_x, blur_y, rows=self.rows)
+            chunks = area.chunks(self.chunk_rows)
+            most = max(c[1] - c[0] for c in chunks)
+            if self.comb.shape[0] < most:
+                self.comb = np.empty((most, self.width), dtype=np.float32)
+                self.comb_term = np.empty((most, self.width), dtype=np.float32)
+            got = self.areas[key] = (area, chunks)
+        return got
 
 
 # ---------------------------------------------------------------------- the tube
@@ -1093,53 +1131,36 @@ class CRT:
             out.fill(0)
             return out
         buf = self._shown_buffers(w, h)
-        # variances in shown pixels along each axis (s tube pixels a shown pixel: sigma^2 / s^2)
+        # each class's spot in shown pixels along each axis (s tube pixels a shown pixel:
+        # sigma^2 / s^2), less what the tent's own spread already gives it; the blur is folded
+        # into the class's averaging, so the classes are simply added
         fx, fy = (w / self.width) ** 2, (h / self.height) ** 2
         ex, ey = area_extra_variance(self.width, w), area_extra_variance(self.height, h)
         unit = self._exposure_scale * self._tone_scale
-        shown = {}                     # layer -> its stages: (area-averaged class, blur or None)
-        halo = 0
         for li in lit:
             live, stages, _ = plans[li]
-            blurs = [(dv * fx, dv * fy) if dv > 0 else None for _, dv, _ in stages]
-            if blurs[-1] is not None and (ex or ey):
-                # the tent's own spread stands for part of the narrowest class's blur
-                bx, by = max(0.0, blurs[-1][0] - ex), max(0.0, blurs[-1][1] - ey)
-                blurs[-1] = (bx, by) if bx > 0 or by > 0 else None
-            plan_y = [None if v is None else _blur_plan(v[1]) for v in blurs]
-            gains = [1.0 if v is None else _blur_plan(v[0])[2] * py[2] for v, py in zip(blurs, plan_y)]
-            halo = max(halo, sum(py[0] + (1 if py[1] else 0) for py in plan_y if py is not None))
-            later = 1.0                          # gain of the passes from each stage on
-            following = []
-            for g in reversed(gains):
-                later *= g
-                following.append(later)
-            following.reverse()
-            shown[li] = []
+            acc = buf.acc[li]
             for i, (k, _, _) in enumerate(stages):
-                self._area_combined(live, k, unit / following[i], buf, buf.classes[li][i])
-                shown[li].append((buf.classes[li][i], blurs[i]))
+                v = self._variance[k]
+                area = buf.area(max(0.0, v * fx - ex), max(0.0, v * fy - ey))
+                self._area_combined(live, k, unit, buf, area, acc if i == 0 else buf.term)
+                if i:
+                    np.add(acc, buf.term, out=acc)
         mixes = self._mixes(lit, out, fresh)
-        for r0, r1, lo, hi in buf.strips(halo, len(layers)):
-            n, a, b = r1 - r0, r0 - lo, r1 - lo
+        for r0 in range(0, h, buf.strip_rows):
+            r1 = min(h, r0 + buf.strip_rows)
+            n = r1 - r0
             inner = [None] * len(layers)
             for li in lit:
-                acc = buf.acc[li][:hi - lo]
-                for i, (src, blur) in enumerate(shown[li]):
-                    if i == 0:
-                        np.copyto(acc, src[lo:hi])
-                    else:
-                        np.add(acc, src[lo:hi], out=acc)
-                    if blur is not None:
-                        buf.blur.apply(acc, *blur)
-                inner[li] = acc[a:b]
+                inner[li] = buf.acc[li][r0:r1]
             self._tone_rows(out, r0, r1, inner, mixes, buf.index[:n], buf.levels[:n],
                             buf.mix[:n], buf.mix_term[:n])
         return out
 
-    def _area_combined(self, live, k: int, scale: float, buf: _ShownBuffers, dst: np.ndarray) -> None:
-        """dst (shown size) = the area average of sum_j coef_j * scale * channel j of spot class k."""
-        area = buf.area
+    def _area_combined(self, live, k: int, scale: float, buf: _ShownBuffers, area, dst: np.ndarray) -> None:
+        """dst (shown size) = the area average (blurred) of sum_j coef_j * scale * channel j of
+        spot class k; ``area`` is ``buf.area(...)``: the averaging and its row chunks."""
+        area, chunks = area
         # channels sharing a bank are combined in one product: its (real, imaginary) pairs
         # times (coefficient, coefficient), one pass over the bank instead of three
         coef = {j: s * scale for j, s in live}
@@ -1150,7 +1171,7 @@ class CRT:
                 terms.append((b, np.array([coef[chs[0]], coef[chs[1]]], dtype=np.float32)))
             elif mine:
                 terms.append((mine[0], np.float32(coef[mine[0]])))
-        for first, end, blocks in buf.chunks:
+        for first, end, blocks in chunks:
             comb, term = buf.comb[:end - first], buf.comb_term[:end - first]
             for i, (which, c) in enumerate(terms):
                 dst_i = comb if i == 0 else term
