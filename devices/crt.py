@@ -338,25 +338,54 @@ def _spot_taps(variance: float) -> np.ndarray:
     return k / gain
 
 
-def _blur_matrix(n: int, variance: float) -> np.ndarray:
-    """n x n: ``_SpotBlur``'s passes along one axis of n pixels as a matrix (normalised), each
-    pass losing what it carries beyond the edge as the passes do (symmetric: the passes are
-    polynomials of one tridiagonal matrix)."""
-    eye = np.eye(n, dtype=np.float32)
-    gain = _SpotBlur(n, n).apply(eye, variance, 0.0)
-    return eye.astype(np.float64) / gain
+class _BlurRows:
+    """Rows of ``_SpotBlur``'s passes along one axis of n pixels as a matrix (normalised).
+
+    Away from the ends a row is the spot's taps (``_spot_taps``); within the taps' reach of an
+    end each pass has lost what it carried beyond it, as the passes do, so those rows come
+    from the passes applied to a short stretch of pixels with the same end (the passes are
+    polynomials of one tridiagonal matrix, so the matrix is symmetric and the far end is the
+    near one mirrored).
+    """
+
+    def __init__(self, n: int, variance: float):
+        self.n = n
+        self.taps = _spot_taps(variance)
+        self.reach = c = len(self.taps) // 2
+        m = min(n, 4 * c + 2)
+        eye = np.eye(m, dtype=np.float32)
+        gain = _SpotBlur(m, m).apply(eye, variance, 0.0)
+        self.edge = eye.astype(np.float64) / gain      # its first c rows: the rows by the near end
+        self.short = m == n                            # the whole axis is this short stretch
+
+    def rows(self, i0: int, i1: int, e0: int, e1: int) -> np.ndarray:
+        """The matrix's rows i0..i1, columns e0..e1 (which hold all of those rows' taps)."""
+        n, c = self.n, self.reach
+        out = np.zeros((i1 - i0, e1 - e0))
+        for i in range(i0, i1):
+            if self.short:
+                out[i - i0] = self.edge[i, e0:e1]
+            elif i < c:
+                out[i - i0, :min(e1, 2 * c + 1) - e0] = self.edge[i, e0:min(e1, 2 * c + 1)]
+            elif i >= n - c:
+                j = n - 1 - i                           # the mirrored row of the near end
+                lo = max(e0, n - (2 * c + 1))
+                out[i - i0, lo - e0:e1 - e0] = self.edge[j, n - 1 - (e1 - 1):n - lo][::-1]
+            else:
+                out[i - i0, i - c - e0:i + c + 1 - e0] = self.taps
+        return out
 
 
 def _blurred_area_weights(n_in: int, n_out: int, i0: int, i1: int, tent_from: float, variance: float,
-                          blur: np.ndarray | None = None):
+                          blur: "_BlurRows | None" = None):
     """``_area_weights`` followed by the spot blur of ``variance`` (shown pixels^2) along the
-    same axis, as one matrix: rows i0..i1 of B R, B = ``blur`` (``_blur_matrix``)."""
+    same axis, as one matrix: rows i0..i1 of B R, B = ``blur`` (``_BlurRows``)."""
     if variance <= 0.0:
         return _area_weights(n_in, n_out, i0, i1, tent_from)
-    c = len(_spot_taps(variance)) // 2
+    c = blur.reach
     e0, e1 = max(0, i0 - c), min(n_out, i1 + c)
     first, end, base = _area_weights(n_in, n_out, e0, e1, tent_from)
-    weights = blur[i0:i1, e0:e1] @ base.astype(np.float64)
+    weights = blur.rows(i0, i1, e0, e1) @ base.astype(np.float64)
     used = np.flatnonzero(weights.any(axis=0))
     a, b = int(used[0]), int(used[-1]) + 1
     return first + a, first + b, weights[:, a:b].astype(np.float32)
@@ -377,8 +406,8 @@ class AreaAverage:
     def __init__(self, height: int, width: int, h: int, w: int, tent_from: float = math.inf,
                  blur_x: float = 0.0, blur_y: float = 0.0, rows: np.ndarray | None = None):
         self.height, self.width, self.h, self.w = height, width, h, w
-        by = _blur_matrix(h, blur_y) if blur_y > 0 else None
-        bx = _blur_matrix(w, blur_x) if blur_x > 0 else None
+        by = _BlurRows(h, blur_y) if blur_y > 0 else None
+        bx = _BlurRows(w, blur_x) if blur_x > 0 else None
         self.row_blocks = []            # (i0, i1, first tube row, end tube row, weights)
         for i0 in range(0, h, AREA_ROW_BLOCK):
             i1 = min(h, i0 + AREA_ROW_BLOCK)

@@ -173,3 +173,17 @@ def test_area_average_keeps_the_mean_and_a_flat_field():
         assert abs(out.mean() - src.mean()) < 0.01
         flat = area(np.full((480, 640), 0.75, np.float32))
         np.testing.assert_allclose(flat, 0.75, rtol=1e-5)
+
+
+def test_the_blur_folded_into_the_averaging_is_the_spots_blur_after_it():
+    """One product per axis does both: the same as averaging and then blurring with the tube's
+    binomial passes (light carried beyond the screen's edges lost as those passes lose it)."""
+    from devices.crt import _SpotBlur
+
+    rng = np.random.default_rng(4)
+    src = rng.random((96, 120)).astype(np.float32)
+    for h, w, vx, vy in ((80, 100, 0.72, 0.72), (40, 61, 2.0, 0.3), (95, 17, 3.7, 1.1), (7, 9, 0.72, 2.0)):
+        blurred = AreaAverage(96, 120, h, w)(src)
+        gain = _SpotBlur(h, w).apply(blurred, vx, vy)
+        np.testing.assert_allclose(AreaAverage(96, 120, h, w, blur_x=vx, blur_y=vy)(src), blurred / gain,
+                                   rtol=0, atol=2e-6)
