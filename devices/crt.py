@@ -101,8 +101,10 @@ The picture at the size it is shown
 full one: each spot class's channels are combined at the tube's resolution (the one pass
 that reads them), averaged over the area of each shown pixel (``AreaAverage``: a box as
 wide as a shown pixel below ``TENT_FROM`` tube pixels a shown one, a tent above, whose
-extra spread the narrowest class's blur gives up), blurred with the spot's variance in
-shown pixels (sigma^2 / s^2) and tone-mapped at the shown size.  Averaging the light
+extra spread the spot's blur gives up), blurred with the spot's variance in shown pixels
+(sigma^2 / s^2; the blur's passes as a banded matrix folded into the averaging's, so each
+class costs two banded products and the classes are simply added) and tone-mapped at the
+shown size.  Averaging the light
 before the tone curve is what an eye does with detail it cannot resolve; it makes the
 picture a little brighter than the full one averaged level by level where the curve bends
 within a shown pixel (tests/devices/test_crt_shown_size.py states by how much).
@@ -1051,9 +1053,10 @@ class CRT:
         With ``size=(w, h)`` (at most the tube's own pixels) the picture is the one shown
         at that size: ``h x w x 3`` (``out`` then that shape).  The light is averaged over the
         area of each shown pixel first (``AreaAverage``: combined channels of each spot class,
-        before the spot blur), then blurred with the spot's variance in shown pixels
-        (sigma^2 / s^2 for s tube pixels per shown pixel) and tone-mapped; so it costs what the
-        shown area costs, not the tube's, beyond the one pass that reads the tube's light.
+        before the spot blur), blurred with the spot's variance in shown pixels (sigma^2 / s^2
+        for s tube pixels per shown pixel; folded into the averaging's products) and
+        tone-mapped; so it costs what the shown area costs, not the tube's, beyond the pass
+        that reads the tube's light and the averaging's products.
         It agrees with the full picture area-averaged to that size except where the tone
         curve bends over a pixel's area (the mean of the light against the mean of the levels;
         tests/devices/test_crt_shown_size.py states the tolerance).  The tube's own size is
