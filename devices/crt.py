@@ -436,8 +436,15 @@ class AreaAverage:
 
     def rows_from(self, src: np.ndarray, first: int, blocks) -> None:
         """Shown rows of ``blocks`` from ``src``, the tube's rows from ``first`` on (all columns)."""
+        width = src.shape[1]
         for i0, i1, r0, r1, m in blocks:
-            np.matmul(m, src[r0 - first:r1 - first], out=self.rows[i0:i1])
+            # under OpenBLAS's threading threshold (see columns_to): a wide band in column parts
+            step = max(1, BLAS_ONE_THREAD // max(1, (i1 - i0) * (r1 - r0)))
+            if step >= width:
+                np.matmul(m, src[r0 - first:r1 - first], out=self.rows[i0:i1])
+                continue
+            for c0 in range(0, width, step):
+                np.matmul(m, src[r0 - first:r1 - first, c0:c0 + step], out=self.rows[i0:i1, c0:c0 + step])
 
     def columns_to(self, dst: np.ndarray) -> None:
         """dst (h x w) = the shown rows made so far, averaged along each row."""
@@ -480,6 +487,7 @@ class _ShownBuffers:
         self.chunk_rows = max(16, STRIP_PIXELS // crt.width)
         self.areas = {}                 # (blur_x, blur_y) -> (AreaAverage, its chunks)
         self.comb = self.comb_term = np.empty((0, crt.width), dtype=np.float32)
+        self.comb_pair = np.empty((0, crt.width), dtype=np.complex64)
         self.acc = [np.empty((h, w), dtype=np.float32) for _ in crt.phosphor.layers]
         self.term = np.empty((h, w), dtype=np.float32)
         self.strip_rows = max(1, STRIP_PIXELS // w)
@@ -501,6 +509,7 @@ class _ShownBuffers:
             if self.comb.shape[0] < most:
                 self.comb = np.empty((most, self.width), dtype=np.float32)
                 self.comb_term = np.empty((most, self.width), dtype=np.float32)
+                self.comb_pair = np.empty((most, self.width), dtype=np.complex64)
             got = self.areas[key] = (area, chunks)
         return got
 
@@ -1193,26 +1202,32 @@ class CRT:
         """dst (shown size) = the area average (blurred) of sum_j coef_j * scale * channel j of
         spot class k; ``area`` is ``buf.area(...)``: the averaging and its row chunks."""
         area, chunks = area
-        # channels sharing a bank are combined in one product: its (real, imaginary) pairs
-        # times (coefficient, coefficient), one pass over the bank instead of three
+        # channels sharing a bank are combined in one complex product: for the pair a + ib,
+        # Re((a + ib)(c_a - i c_b)) = c_a a + c_b b, one pass over the bank instead of three
+        # (no BLAS here: OpenBLAS would share a product this size among spinning threads)
         coef = {j: s * scale for j, s in live}
         terms = []
         for b, chs in enumerate(self._bank_channels):
             mine = [j for j in chs if j in coef]
             if len(mine) == 2:
-                terms.append((b, np.array([coef[chs[0]], coef[chs[1]]], dtype=np.float32)))
+                terms.append((b, np.complex64(complex(coef[chs[0]], -coef[chs[1]]))))
             elif mine:
                 terms.append((mine[0], np.float32(coef[mine[0]])))
         for first, end, blocks in chunks:
-            comb, term = buf.comb[:end - first], buf.comb_term[:end - first]
+            n = end - first
+            comb, term = buf.comb[:n], buf.comb_term[:n]
             for i, (which, c) in enumerate(terms):
-                dst_i = comb if i == 0 else term
-                if isinstance(c, np.ndarray):
-                    pairs = self._bank_data[which][k, first:end].view(np.float32).reshape(-1, 2)
-                    np.matmul(pairs, c, out=dst_i.reshape(-1))
+                if isinstance(c, np.complex64):
+                    pair = buf.comb_pair[:n]
+                    np.multiply(self._bank_data[which][k, first:end], c, out=pair)
+                    if i == 0:
+                        np.copyto(comb, pair.real)
+                    else:
+                        np.add(comb, pair.real, out=comb)
+                elif i == 0:
+                    np.multiply(self._view[which][k, first:end], c, out=comb)
                 else:
-                    np.multiply(self._view[which][k, first:end], c, out=dst_i)
-                if i:
+                    np.multiply(self._view[which][k, first:end], c, out=term)
                     np.add(comb, term, out=comb)
             area.rows_from(comb, first, blocks)
         area.columns_to(dst)
