@@ -9,6 +9,7 @@ Contract (docs/architecture.md)::
     crt.luminance()              # H x W float32, instantaneous emitted light (linear)
     crt.image()                  # H x W x 3 uint8, what an eye or a camera sees
     crt.image(out=buffer)        #   ... written into a caller's H x W x 3 uint8 array
+    crt.image(size=(w, h))       # h x w x 3 uint8, the picture as shown at that size (w <= W, h <= H)
     crt.set_phosphor(name); crt.clear()
 
 How the tube keeps its state
@@ -100,6 +101,20 @@ swings within each frame (the integrator forgets 80 % of a flash in 1/30 s):
 that swing is the flicker a viewer sees. The curve is applied through a
 lookup table of ``TONE_LUT_SIZE`` steps (within one 8-bit level of the
 curve), far cheaper than an exponential per pixel and channel.
+
+The picture at the size it is shown
+-----------------------------------
+``image(size=(w, h))`` makes the picture a window shows in w x h pixels without making the
+full one: each spot class's channels are combined at the tube's resolution (the one pass
+that reads them), averaged over the area of each shown pixel (``AreaAverage``: a box as
+wide as a shown pixel below ``TENT_FROM`` tube pixels a shown one, a tent above, whose
+extra spread the spot's blur gives up), blurred with the spot's variance in shown pixels
+(sigma^2 / s^2; the blur's passes as a banded matrix folded into the averaging's, so each
+class costs two banded products and the classes are simply added) and tone-mapped at the
+shown size.  Averaging the light
+before the tone curve is what an eye does with detail it cannot resolve; it makes the
+picture a little brighter than the full one averaged level by level where the curve bends
+within a shown pixel (tests/devices/test_crt_shown_size.py states by how much).
 """
 from __future__ import annotations
 
@@ -198,21 +213,23 @@ class _SpotBlur:
         self._column = np.empty(height, dtype=np.float32)
         self.row = np.empty(width, dtype=np.float32)
 
-    def apply(self, img: np.ndarray, variance: float) -> float:
-        """Blur ``img`` (C-contiguous, at most as many rows as the buffers; same width)."""
+    def apply(self, img: np.ndarray, variance: float, variance_y: float | None = None) -> float:
+        """Blur ``img`` (C-contiguous, at most as many rows as the buffers; same width) with
+        ``variance`` along its rows and ``variance_y`` (default the same) along its columns."""
         n = img.shape[0]
         self.work = self._work[:n]
         self.column = self._column[:n]
         units, r, gain = _blur_plan(variance)
+        units_y, r_y, gain_y = (units, r, gain) if variance_y is None else _blur_plan(variance_y)
         for _ in range(units):
             self._binomial_rows(img)
         if r:
             self._three_tap_rows(img, r)
-        for _ in range(units):
+        for _ in range(units_y):
             self._binomial_columns(img)
-        if r:
-            self._three_tap_columns(img, r)
-        return gain * gain
+        if r_y:
+            self._three_tap_columns(img, r_y)
+        return gain * gain_y
 
     def _binomial_rows(self, a: np.ndarray) -> None:
         # [1, 1] to the right then [1, 1] to the left = [1, 2, 1], each one flat addition
@@ -269,6 +286,245 @@ def gaussian_blur(img: np.ndarray, sigma_px: float) -> np.ndarray:
     gain = _SpotBlur(*out.shape).apply(out, variance)
     out *= np.float32(1.0 / gain)
     return out
+
+
+# ---------------------------------------------------------------------- the picture at a size
+AREA_ROW_BLOCK = 8               # shown rows made by one product (the band of tube rows it reads)
+AREA_COLUMN_BLOCK = 16           # shown columns made by one product
+BLAS_ONE_THREAD = 200_000        # multiply-adds of a matrix product below OpenBLAS's threading threshold
+TENT_FROM = 1.5                  # tube pixels a shown pixel from which the average is a tent (below)
+
+
+def check_shown_size(size, width: int, height: int) -> tuple[int, int]:
+    """``(w, h)`` of a picture shown at ``size``: whole pixels, at least 1, at most the tube's own."""
+    try:
+        w, h = size
+    except (TypeError, ValueError):
+        raise ValueError(f"size is (width, height) in pixels, got {size!r}") from None
+    if int(w) != w or int(h) != h or not (1 <= w <= width and 1 <= h <= height):
+        raise ValueError(f"a {width} x {height} tube shows its picture at 1..{width} x 1..{height} "
+                         f"whole pixels (it is not made larger than it is), got {size!r}")
+    return int(w), int(h)
+
+
+def _area_weights(n_in: int, n_out: int, i0: int, i1: int, tent_from: float = math.inf):
+    """Rows i0..i1 of the matrix that makes ``n_in`` pixels ``n_out`` (s = n_in / n_out tube
+    pixels a shown pixel).  Returns (first, end, weights): shown pixel i is the weighted mean of
+    tube pixels first..end.
+
+    Below ``TENT_FROM`` tube pixels a shown one, shown pixel i is the mean of the light over the
+    area it covers, [i s, (i + 1) s), a tube pixel it covers in part weighted by the part (a box
+    as wide as a shown pixel: variance s^2 / 12 tube pixels^2).  From ``TENT_FROM`` on a box
+    loses too much of where within it the light fell (a spot moves by up to s / 2), so the
+    weights are a tent twice as wide, centred on the shown pixel (linear interpolation's
+    transpose: variance s^2 / 6), and the spot blur after it is narrowed by the difference
+    (``area_extra_variance``).  (The CRT's read-out does this, ``tent_from=TENT_FROM``; a
+    picture with no blur after it to narrow keeps the box: the default.)
+    """
+    s = n_in / n_out
+    if s >= tent_from:
+        first = max(0, int(math.floor((i0 - 0.5) * s)))
+        end = min(n_in, int(math.ceil((i1 + 0.5) * s)) + 1)
+        centre = (np.arange(i0, i1, dtype=np.float64)[:, None] + 0.5) * s
+        x = np.arange(first, end, dtype=np.float64)[None, :] + 0.5
+        weight = np.clip(1.0 - np.abs(x - centre) / s, 0.0, None)
+    else:
+        first = int(math.floor(i0 * s + 1e-9))
+        end = min(n_in, int(math.ceil(i1 * s - 1e-9)))
+        lo = np.arange(i0, i1, dtype=np.float64)[:, None] * s
+        x = np.arange(first, end, dtype=np.float64)[None, :]
+        weight = np.clip(np.minimum(lo + s, x + 1.0) - np.maximum(lo, x), 0.0, None)
+    return first, end, (weight / weight.sum(axis=1, keepdims=True)).astype(np.float32)
+
+
+def area_extra_variance(n_in: int, n_out: int) -> float:
+    """Variance (shown pixels^2) the averaging adds beyond a box as wide as a shown pixel."""
+    return 1.0 / 12.0 if n_out < n_in and n_in / n_out >= TENT_FROM else 0.0
+
+
+def _spot_taps(variance: float) -> np.ndarray:
+    """The normalised taps of ``_SpotBlur`` for ``variance`` along one axis (float64)."""
+    units, r, gain = _blur_plan(variance)
+    k = np.ones(1)
+    for _ in range(units):
+        k = np.convolve(k, [1.0, 2.0, 1.0])
+    if r:
+        k = np.convolve(k, [r, 1.0, r])
+    return k / gain
+
+
+class _BlurRows:
+    """Rows of ``_SpotBlur``'s passes along one axis of n pixels as a matrix (normalised).
+
+    Away from the ends a row is the spot's taps (``_spot_taps``); within the taps' reach of an
+    end each pass has lost what it carried beyond it, as the passes do, so those rows come
+    from the passes applied to a short stretch of pixels with the same end (the passes are
+    polynomials of one tridiagonal matrix, so the matrix is symmetric and the far end is the
+    near one mirrored).
+    """
+
+    def __init__(self, n: int, variance: float):
+        self.n = n
+        self.taps = _spot_taps(variance)
+        self.reach = c = len(self.taps) // 2
+        m = min(n, 4 * c + 2)
+        eye = np.eye(m, dtype=np.float32)
+        gain = _SpotBlur(m, m).apply(eye, variance, 0.0)
+        self.edge = eye.astype(np.float64) / gain      # its first c rows: the rows by the near end
+        self.short = m == n                            # the whole axis is this short stretch
+
+    def rows(self, i0: int, i1: int, e0: int, e1: int) -> np.ndarray:
+        """The matrix's rows i0..i1, columns e0..e1 (which hold all of those rows' taps)."""
+        n, c = self.n, self.reach
+        out = np.zeros((i1 - i0, e1 - e0))
+        for i in range(i0, i1):
+            if self.short:
+                out[i - i0] = self.edge[i, e0:e1]
+            elif i < c:
+                out[i - i0, :min(e1, 2 * c + 1) - e0] = self.edge[i, e0:min(e1, 2 * c + 1)]
+            elif i >= n - c:
+                j = n - 1 - i                           # the mirrored row of the near end
+                lo = max(e0, n - (2 * c + 1))
+                out[i - i0, lo - e0:e1 - e0] = self.edge[j, n - 1 - (e1 - 1):n - lo][::-1]
+            else:
+                out[i - i0, i - c - e0:i + c + 1 - e0] = self.taps
+        return out
+
+
+def _blurred_area_weights(n_in: int, n_out: int, i0: int, i1: int, tent_from: float, variance: float,
+                          blur: "_BlurRows | None" = None):
+    """``_area_weights`` followed by the spot blur of ``variance`` (shown pixels^2) along the
+    same axis, as one matrix: rows i0..i1 of B R, B = ``blur`` (``_BlurRows``)."""
+    if variance <= 0.0:
+        return _area_weights(n_in, n_out, i0, i1, tent_from)
+    c = blur.reach
+    e0, e1 = max(0, i0 - c), min(n_out, i1 + c)
+    first, end, base = _area_weights(n_in, n_out, e0, e1, tent_from)
+    weights = blur.rows(i0, i1, e0, e1) @ base.astype(np.float64)
+    used = np.flatnonzero(weights.any(axis=0))
+    a, b = int(used[0]), int(used[-1]) + 1
+    return first + a, first + b, weights[:, a:b].astype(np.float32)
+
+
+class AreaAverage:
+    """An H x W float32 picture made ``h`` x ``w`` by averaging over area (``h <= H``, ``w <= W``).
+
+    Each shown pixel is the mean of the tube's pixels under it, those it covers only in part
+    weighted by the part (a box filter as wide as a shown pixel, what a camera of coarser pixels
+    would integrate; from ``tent_from`` tube pixels a shown one, a tent: ``_area_weights``).  Separable: the rows first, then the columns, each a banded matrix product
+    done in blocks (``AREA_ROW_BLOCK``, ``AREA_COLUMN_BLOCK``) so that little of the band is zeros.
+    Light is kept: the mean of the shown picture is the mean of the tube's.  With ``blur_x``,
+    ``blur_y`` (shown pixels^2) the spot blur the picture gets after the averaging is folded
+    into the same products (``_blurred_area_weights``): a blurred picture at no extra pass.
+    """
+
+    def __init__(self, height: int, width: int, h: int, w: int, tent_from: float = math.inf,
+                 blur_x: float = 0.0, blur_y: float = 0.0, rows: np.ndarray | None = None):
+        self.height, self.width, self.h, self.w = height, width, h, w
+        by = _BlurRows(h, blur_y) if blur_y > 0 else None
+        bx = _BlurRows(w, blur_x) if blur_x > 0 else None
+        self.row_blocks = []            # (i0, i1, first tube row, end tube row, weights)
+        for i0 in range(0, h, AREA_ROW_BLOCK):
+            i1 = min(h, i0 + AREA_ROW_BLOCK)
+            self.row_blocks.append((i0, i1) + _blurred_area_weights(height, h, i0, i1, tent_from, blur_y, by))
+        self.column_blocks = []         # (j0, j1, first tube column, end tube column, weights^T)
+        for j0 in range(0, w, AREA_COLUMN_BLOCK):
+            j1 = min(w, j0 + AREA_COLUMN_BLOCK)
+            c0, c1, m = _blurred_area_weights(width, w, j0, j1, tent_from, blur_x, bx)
+            self.column_blocks.append((j0, j1, c0, c1, np.ascontiguousarray(m.T)))
+        self.rows = np.empty((h, width), dtype=np.float32) if rows is None else rows
+
+    def chunks(self, most_rows: int):
+        """Row blocks grouped so that each group reads at most about ``most_rows`` tube rows:
+        ``(first tube row, end tube row, blocks)``."""
+        out, group = [], []
+        for block in self.row_blocks:
+            if group and block[3] - group[0][2] > most_rows:
+                out.append((group[0][2], group[-1][3], group))
+                group = []
+            group.append(block)
+        if group:
+            out.append((group[0][2], group[-1][3], group))
+        return out
+
+    def rows_from(self, src: np.ndarray, first: int, blocks) -> None:
+        """Shown rows of ``blocks`` from ``src``, the tube's rows from ``first`` on (all columns)."""
+        width = src.shape[1]
+        for i0, i1, r0, r1, m in blocks:
+            # under OpenBLAS's threading threshold (see columns_to): a wide band in column parts
+            step = max(1, BLAS_ONE_THREAD // max(1, (i1 - i0) * (r1 - r0)))
+            if step >= width:
+                np.matmul(m, src[r0 - first:r1 - first], out=self.rows[i0:i1])
+                continue
+            for c0 in range(0, width, step):
+                np.matmul(m, src[r0 - first:r1 - first, c0:c0 + step], out=self.rows[i0:i1, c0:c0 + step])
+
+    def columns_to(self, dst: np.ndarray) -> None:
+        """dst (h x w) = the shown rows made so far, averaged along each row."""
+        for j0, j1, c0, c1, m in self.column_blocks:
+            # products kept under OpenBLAS's threading threshold (m * n * k < 2^18): two threads
+            # spinning for a share of a product this small cost more than they bring
+            step = max(1, BLAS_ONE_THREAD // max(1, (j1 - j0) * (c1 - c0)))
+            for i0 in range(0, self.h, step):
+                np.matmul(self.rows[i0:i0 + step, c0:c1], m, out=dst[i0:i0 + step, j0:j1])
+
+    def __call__(self, src: np.ndarray, dst: np.ndarray | None = None) -> np.ndarray:
+        """The whole H x W ``src`` averaged to h x w (into ``dst`` when given)."""
+        if dst is None:
+            dst = np.empty((self.h, self.w), dtype=np.float32)
+        self.rows_from(src, 0, self.row_blocks)
+        self.columns_to(dst)
+        return dst
+
+
+def shown_area(owner, height: int, width: int, size) -> tuple[AreaAverage | None, tuple[int, int]]:
+    """For a tube's ``image(size=...)``: ``(AreaAverage from height x width to size, (w, h))``,
+    the averager kept on ``owner`` while that size is asked for; ``(None, (width, height))``
+    when the size is the tube's own (the full picture).  A size it cannot show is a ValueError."""
+    w, h = check_shown_size(size, width, height)
+    if (w, h) == (width, height):
+        return None, (w, h)
+    area = owner.__dict__.get("_shown_area")
+    if area is None or (area.height, area.width, area.h, area.w) != (height, width, h, w):
+        area = owner.__dict__["_shown_area"] = AreaAverage(height, width, h, w)
+    return area, (w, h)
+
+
+class _ShownBuffers:
+    """Work buffers of ``CRT.image`` at one shown size (kept while that size is asked for)."""
+
+    def __init__(self, crt: "CRT", w: int, h: int):
+        self.size = (w, h)
+        self.height, self.width = crt.height, crt.width
+        self.rows = np.empty((h, crt.width), dtype=np.float32)
+        self.chunk_rows = max(16, STRIP_PIXELS // crt.width)
+        self.areas = {}                 # (blur_x, blur_y) -> (AreaAverage, its chunks)
+        self.comb = self.comb_term = np.empty((0, crt.width), dtype=np.float32)
+        self.comb_pair = np.empty((0, crt.width), dtype=np.complex64)
+        self.acc = [np.empty((h, w), dtype=np.float32) for _ in crt.phosphor.layers]
+        self.term = np.empty((h, w), dtype=np.float32)
+        self.strip_rows = max(1, STRIP_PIXELS // w)
+        n = min(h, self.strip_rows)
+        self.index = np.empty((n, w), dtype=np.intp)
+        self.levels = np.empty((n, w), dtype="<u4")
+        self.mix = np.empty((n, w), dtype=np.float32)
+        self.mix_term = np.empty((n, w), dtype=np.float32)
+
+    def area(self, blur_x: float, blur_y: float):
+        """The averaging with a spot blur folded in, and its row chunks (made once per blur)."""
+        key = (round(blur_x, 9), round(blur_y, 9))
+        got = self.areas.get(key)
+        if got is None:
+            w, h = self.size
+            area = AreaAverage(self.height, self.width, h, w, TENT_FROM, blur_x, blur_y, rows=self.rows)
+            chunks = area.chunks(self.chunk_rows)
+            most = max(c[1] - c[0] for c in chunks)
+            if self.comb.shape[0] < most:
+                self.comb = np.empty((most, self.width), dtype=np.float32)
+                self.comb_term = np.empty((most, self.width), dtype=np.float32)
+                self.comb_pair = np.empty((most, self.width), dtype=np.complex64)
+            got = self.areas[key] = (area, chunks)
+        return got
 
 
 # ---------------------------------------------------------------------- the tube
@@ -342,6 +598,7 @@ class CRT:
         self.phosphor = phosphor
         self._channels = channels
         self._strip_rows = 0          # read-out work buffers, made by _strips
+        self._shown = None            # ... and those of a picture at a shown size (_ShownBuffers)
         n = len(channels)
         c, h, w = self.SPOT_CLASSES, self.height, self.width
         # banks: sort by time constant, the fastest alone if the count is odd, the rest in pairs
@@ -889,20 +1146,34 @@ class CRT:
                 layers[li].fill(0.0)
         return np.maximum(layers, 0.0, out=layers)
 
-    def image(self, out: np.ndarray | None = None) -> np.ndarray:
+    def image(self, out: np.ndarray | None = None, size=None) -> np.ndarray:
         """H x W x 3 uint8: what a viewer sees at ``time_ns`` (eye integration, tone-mapped).
 
         With ``out`` (a C-contiguous H x W x 3 uint8 array) the picture is written there.
         The picture is made in strips of rows small enough to stay in the processor's cache.
+
+        With ``size=(w, h)`` (at most the tube's own pixels) the picture is the one shown
+        at that size: ``h x w x 3`` (``out`` then that shape).  The light is averaged over the
+        area of each shown pixel first (``AreaAverage``: combined channels of each spot class,
+        before the spot blur), blurred with the spot's variance in shown pixels (sigma^2 / s^2
+        for s tube pixels per shown pixel; folded into the averaging's products) and
+        tone-mapped; so it costs what the shown area costs, not the tube's, beyond the pass
+        that reads the tube's light and the averaging's products.
+        It agrees with the full picture area-averaged to that size except where the tone
+        curve bends over a pixel's area (the mean of the light against the mean of the levels;
+        tests/devices/test_crt_shown_size.py states the tolerance).  The tube's own size is
+        the full picture, bit for bit.
         """
         h, w = self.height, self.width
+        if size is not None:
+            sw, sh = check_shown_size(size, w, h)
+            if (sw, sh) != (w, h):
+                return self._image_shown(out, sw, sh)
         if out is None:
             out = (np.zeros if any(self._dark_rgb) else np.empty)((h, w, 3), dtype=np.uint8)
             fresh = True
         else:
-            if (not isinstance(out, np.ndarray) or out.shape != (h, w, 3) or out.dtype != np.uint8
-                    or not out.flags.c_contiguous or not out.flags.writeable):
-                raise ValueError(f"image(out=) needs a writeable C-contiguous {h} x {w} x 3 uint8 array")
+            self._check_out(out, w, h)
             fresh = False
         layers = self.phosphor.layers
         plans = [self._plan(coefficients) for coefficients in self._eye_coef]
@@ -911,51 +1182,148 @@ class CRT:
             out.fill(0)
             return out
         unit = self._exposure_scale * self._tone_scale
-        top = np.float32(TONE_LUT_SIZE - 1)
-        lut = self._tone_lut
         halo = max(plans[li][2] for li in lit)
-        # per output channel k: the lit layers that emit into it
+        mixes = self._mixes(lit, out, fresh)
+        for r0, r1, lo, hi in self._strips(halo):
+            n, a, b = r1 - r0, r0 - lo, r1 - lo
+            for li in lit:
+                self._render_rows(plans[li], unit, self._strip_acc[li][:hi - lo], lo, hi)
+            inner = [None] * len(layers)
+            for li in lit:
+                inner[li] = self._strip_acc[li][a:b]
+            self._tone_rows(out, r0, r1, inner, mixes, self._strip_index[:n], self._strip_levels[:n],
+                            self._strip_mix[:n], self._strip_term[:n])
+        return out
+
+    @staticmethod
+    def _check_out(out, w: int, h: int) -> None:
+        if (not isinstance(out, np.ndarray) or out.shape != (h, w, 3) or out.dtype != np.uint8
+                or not out.flags.c_contiguous or not out.flags.writeable):
+            raise ValueError(f"image(out=) needs a writeable C-contiguous {h} x {w} x 3 uint8 array")
+
+    def _mixes(self, lit, out: np.ndarray, fresh: bool):
+        """Per output channel k: the lit layers that emit into it (channels none does are zeroed)."""
+        layers = self.phosphor.layers
         mixes = [[(li, np.float32(layers[li].rgb[k])) for li in lit if layers[li].rgb[k] > 0]
                  for k in range(3)]
         for k in range(3):
             if not mixes[k] and not (fresh and self._dark_rgb[k]):
                 out[:, :, k] = 0
-        for r0, r1, lo, hi in self._strips(halo):
-            n, a, b = r1 - r0, r0 - lo, r1 - lo
-            index = self._strip_index[:n]
-            for li in lit:
-                self._render_rows(plans[li], unit, self._strip_acc[li][:hi - lo], lo, hi)
-            if len(layers) == 1:
-                # value -> lookup index (negative values and NaN clip to entry 0)
-                inner = self._strip_acc[0][a:b]
-                np.minimum(inner, top, out=inner)
-                np.copyto(index, inner, casting="unsafe")
-                levels = self._strip_levels[:n]
-                np.take(lut, index, out=levels, mode="clip")
-                # bytes R, G as one little-endian 16-bit word per pixel, then B
-                rg = np.ndarray((n, w), dtype="<u2", buffer=out, offset=3 * w * r0, strides=(3 * w, 3))
-                np.copyto(rg, levels, casting="unsafe")
-                if mixes[2]:
-                    np.copyto(out[r0:r1, :, 2], levels.view(np.uint8).reshape(n, w, 4)[:, :, 2])
+        return mixes
+
+    def _tone_rows(self, out, r0: int, r1: int, inner, mixes, index, levels, mix, term) -> None:
+        """Rows r0..r1 of ``out`` from the layers' rendered values ``inner`` (n x W each, changed)."""
+        n, w = r1 - r0, out.shape[1]
+        top = np.float32(TONE_LUT_SIZE - 1)
+        lut = self._tone_lut
+        if len(inner) == 1:
+            # value -> lookup index (negative values and NaN clip to entry 0)
+            rendered = inner[0]
+            np.minimum(rendered, top, out=rendered)
+            np.copyto(index, rendered, casting="unsafe")
+            np.take(lut, index, out=levels, mode="clip")
+            # bytes R, G as one little-endian 16-bit word per pixel, then B
+            rg = np.ndarray((n, w), dtype="<u2", buffer=out, offset=3 * w * r0, strides=(3 * w, 3))
+            np.copyto(rg, levels, casting="unsafe")
+            if mixes[2]:
+                np.copyto(out[r0:r1, :, 2], levels.view(np.uint8).reshape(n, w, 4)[:, :, 2])
+            return
+        # several layers: mixed per output channel, then tone-mapped channel by channel
+        byte = levels.view(np.uint8).reshape(-1)[:n * w].reshape(n, w)
+        for k in range(3):
+            if not mixes[k]:
                 continue
-            # several layers: mixed per output channel, then tone-mapped channel by channel
-            mix, term = self._strip_mix[:n], self._strip_term[:n]
-            byte = self._strip_levels.view(np.uint8).reshape(-1)[:n * w].reshape(n, w)
-            for k in range(3):
-                if not mixes[k]:
-                    continue
-                for i, (li, weight) in enumerate(mixes[k]):
-                    src = self._strip_acc[li][a:b]
-                    if i == 0:
-                        np.multiply(src, weight, out=mix)
-                    else:
-                        np.multiply(src, weight, out=term)
-                        np.add(mix, term, out=mix)
-                np.minimum(mix, top, out=mix)
-                np.copyto(index, mix, casting="unsafe")
-                np.take(lut, index, out=byte, mode="clip")
-                np.copyto(out[r0:r1, :, k], byte)
+            for i, (li, weight) in enumerate(mixes[k]):
+                src = inner[li]
+                if i == 0:
+                    np.multiply(src, weight, out=mix)
+                else:
+                    np.multiply(src, weight, out=term)
+                    np.add(mix, term, out=mix)
+            np.minimum(mix, top, out=mix)
+            np.copyto(index, mix, casting="unsafe")
+            np.take(lut, index, out=byte, mode="clip")
+            np.copyto(out[r0:r1, :, k], byte)
+
+    def _shown_buffers(self, w: int, h: int) -> _ShownBuffers:
+        if self._shown is None or self._shown.size != (w, h):
+            self._shown = _ShownBuffers(self, w, h)
+        return self._shown
+
+    def _image_shown(self, out, w: int, h: int) -> np.ndarray:
+        """``image(size=(w, h))`` below the tube's own size (see ``image``)."""
+        if out is None:
+            out = (np.zeros if any(self._dark_rgb) else np.empty)((h, w, 3), dtype=np.uint8)
+            fresh = True
+        else:
+            self._check_out(out, w, h)
+            fresh = False
+        layers = self.phosphor.layers
+        plans = [self._plan(coefficients) for coefficients in self._eye_coef]
+        lit = [li for li, plan in enumerate(plans) if plan is not None]
+        if not lit:
+            out.fill(0)
+            return out
+        buf = self._shown_buffers(w, h)
+        # each class's spot in shown pixels along each axis (s tube pixels a shown pixel:
+        # sigma^2 / s^2), less what the tent's own spread already gives it; the blur is folded
+        # into the class's averaging, so the classes are simply added
+        fx, fy = (w / self.width) ** 2, (h / self.height) ** 2
+        ex, ey = area_extra_variance(self.width, w), area_extra_variance(self.height, h)
+        unit = self._exposure_scale * self._tone_scale
+        for li in lit:
+            live, stages, _ = plans[li]
+            acc = buf.acc[li]
+            for i, (k, _, _) in enumerate(stages):
+                v = self._variance[k]
+                area = buf.area(max(0.0, v * fx - ex), max(0.0, v * fy - ey))
+                self._area_combined(live, k, unit, buf, area, acc if i == 0 else buf.term)
+                if i:
+                    np.add(acc, buf.term, out=acc)
+        mixes = self._mixes(lit, out, fresh)
+        for r0 in range(0, h, buf.strip_rows):
+            r1 = min(h, r0 + buf.strip_rows)
+            n = r1 - r0
+            inner = [None] * len(layers)
+            for li in lit:
+                inner[li] = buf.acc[li][r0:r1]
+            self._tone_rows(out, r0, r1, inner, mixes, buf.index[:n], buf.levels[:n],
+                            buf.mix[:n], buf.mix_term[:n])
         return out
+
+    def _area_combined(self, live, k: int, scale: float, buf: _ShownBuffers, area, dst: np.ndarray) -> None:
+        """dst (shown size) = the area average (blurred) of sum_j coef_j * scale * channel j of
+        spot class k; ``area`` is ``buf.area(...)``: the averaging and its row chunks."""
+        area, chunks = area
+        # channels sharing a bank are combined in one complex product: for the pair a + ib,
+        # Re((a + ib)(c_a - i c_b)) = c_a a + c_b b, one pass over the bank instead of three
+        # (no BLAS here: OpenBLAS would share a product this size among spinning threads)
+        coef = {j: s * scale for j, s in live}
+        terms = []
+        for b, chs in enumerate(self._bank_channels):
+            mine = [j for j in chs if j in coef]
+            if len(mine) == 2:
+                terms.append((b, np.complex64(complex(coef[chs[0]], -coef[chs[1]]))))
+            elif mine:
+                terms.append((mine[0], np.float32(coef[mine[0]])))
+        for first, end, blocks in chunks:
+            n = end - first
+            comb, term = buf.comb[:n], buf.comb_term[:n]
+            for i, (which, c) in enumerate(terms):
+                if isinstance(c, np.complex64):
+                    pair = buf.comb_pair[:n]
+                    np.multiply(self._bank_data[which][k, first:end], c, out=pair)
+                    if i == 0:
+                        np.copyto(comb, pair.real)
+                    else:
+                        np.add(comb, pair.real, out=comb)
+                elif i == 0:
+                    np.multiply(self._view[which][k, first:end], c, out=comb)
+                else:
+                    np.multiply(self._view[which][k, first:end], c, out=term)
+                    np.add(comb, term, out=comb)
+            area.rows_from(comb, first, blocks)
+        area.columns_to(dst)
 
     # ------------------------------------------------------------------ tube changes
     def set_phosphor(self, name) -> None:
