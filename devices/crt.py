@@ -1312,7 +1312,7 @@ class CRT:
             for i, (which, c) in enumerate(terms):
                 if isinstance(c, np.complex64):
                     pair = buf.comb_pair[:n]
-                    np.multiply(self._bank_data[which][k, first:end], c, out=pair)
+                    np.multiply(self._bank_data[which][k, first:end, :self.width], c, out=pair)
                     if i == 0:
                         np.copyto(comb, pair.real)
                     else:
