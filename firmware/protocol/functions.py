@@ -358,14 +358,15 @@ def mesh_problem(vertices: bytes, faces, colours: bytes, normals: bytes) -> tupl
     zero area (two corners equal, or all three on a line)."""
     if len(vertices) % 12:
         return 903, f"vertices: {len(vertices)} bytes, not whole float32 (x, y, z) triples"
-    v = np.frombuffer(bytes(vertices), dtype="<f4").reshape(-1, 3).astype(np.float64)
+    raw = np.frombuffer(bytes(vertices), dtype="<f4").reshape(-1, 3)
     f = np.asarray(faces, dtype=np.int64).reshape(-1)
-    if len(v) < 3:
-        return 100, f"degenerate mesh: {len(v)} vertices; a mesh needs at least 3"
+    if len(raw) < 3:
+        return 100, f"degenerate mesh: {len(raw)} vertices; a mesh needs at least 3"
     if f.size == 0 or f.size % 3:
         return 100, f"degenerate mesh: {f.size} face indices; give index triples, at least one"
-    if not np.isfinite(v).all():
+    if not np.isfinite(raw).all():     # (before any cast: a signalling NaN would raise FE_INVALID)
         return 903, "a vertex coordinate is not finite"
+    v = raw.astype(np.float64)
     f = f.reshape(-1, 3)
     bad = np.flatnonzero((f < 0).any(axis=1) | (f >= len(v)).any(axis=1))
     if bad.size:

@@ -210,6 +210,25 @@ def test_the_firmware_refuses_a_degenerate_mesh_too_and_stores_nothing():
     assert reply.status == 2000
 
 
+def test_a_mesh_whose_vertex_bytes_are_a_signalling_nan_is_refused_without_a_floating_point_warning():
+    """Bytes off the wire may spell any float32, a signalling NaN too: the check looks before it
+    converts (a cast would raise the invalid-operation flag, numpy's RuntimeWarning)."""
+    import warnings
+
+    interp = Interpreter(store=SegmentStore(DisplayMemory(4096), refresh_words=256))
+    for fid, args in ((P.FunctionId.OPEN_WORKSTATION, (1, 0, 1)), (P.FunctionId.ACTIVATE_WORKSTATION, (1,)),
+                      (P.FunctionId.CREATE_SEGMENT, (2,))):
+        interp.execute(P.encode_command(fid, *args))
+    words = np.zeros(9, dtype="<u4")
+    words[[3, 7]] = 0x3F800000                         # (1, 0, 0) and (0, 1, 0) ...
+    words[0] = 0x7F800001                              # ... and a signalling NaN for the first x
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        reply = P.decode_reply(interp.execute(P.encode_command(
+            P.FunctionId.MESH, words.tobytes(), np.array([0, 1, 2]), b"", b"", 1, 0, 0, 0, 1, 0)))
+    assert reply.status == 903 and "not finite" in reply.detail
+
+
 def test_an_unknown_method_or_shading_is_a_gks_error(raster):
     g, machine, server = raster
     for call, value in ((g.set_hidden_surface_method, "newell"), (g.set_hidden_surface_method, 4),
