@@ -50,7 +50,9 @@ see whether the buffers swapped.
 A storage tube (dvst) is not traced: its controller starts and stops the display
 processor by itself, between steps this module cannot see.  TEXT is traced as one
 beam-on ramp from where it starts to where it leaves the beam (as ``beam_at``
-reports it), not stroke by stroke.
+reports it), not stroke by stroke.  A curve (ARC, BEZIER) is traced along the curve
+generator's steps (``beam_x``/``beam_y`` where ``beam_at`` puts the beam on them at each
+cycle boundary), ``beam_on`` 1 in the steps its line style lights and 0 in its gaps.
 """
 from __future__ import annotations
 
@@ -59,7 +61,10 @@ import itertools
 import math
 from pathlib import Path
 
+import numpy as np
+
 from devices.isa import DISPLAY_ISA
+from devices.random_scan.processor import motion_at
 from devices.raster_scan import beam_at_cycle
 
 TIMESCALE = "1 ns"
@@ -208,8 +213,12 @@ def _trace_processor(machine, path, from_ns: int, to_ns: int, scope) -> Path:
         motion = p._last_motion
         if motion is not None and motion is not before:
             _beam_path(dump, motion, cyc)
-            t0, t1, *_, lit = motion
-            if lit:
+            t0, t1, lit = motion[0], motion[1], motion[6]
+            if lit and len(motion) > 7:             # a curve: lit in the steps its line style lights
+                for a, b in _lit_spans(motion[7]):
+                    dump.at(t0 + a, "beam_on", 1)
+                    dump.at(t0 + b, "beam_on", 0)
+            elif lit:
                 dump.at(t0, "beam_on", 1)
                 dump.at(t1, "beam_on", 0)
             elif op == point:
@@ -230,14 +239,23 @@ def _trace_processor(machine, path, from_ns: int, to_ns: int, scope) -> Path:
 
 
 def _beam_path(dump: _Dump, motion, cycle_ns: int) -> None:
-    """The deflection once per cycle of a motion, as ``beam_at`` gives it at each cycle boundary."""
-    t0, t1, x0, y0, x1, y1, _ = motion
+    """The deflection once per cycle of a motion, as ``beam_at`` gives it at each cycle boundary
+    (``motion_at``: on a vector's line, on a curve's generator steps), and at its end."""
+    t0, t1 = motion[0], motion[1]
     n = max(0, math.ceil((t1 - t0) / cycle_ns))
     for i in range(n + 1):
         t = min(t0 + i * cycle_ns, t1)
-        f = (t - t0) / (t1 - t0) if t1 > t0 else 1.0
-        dump.at(t, "beam_x", float(x0 + (x1 - x0) * f))
-        dump.at(t, "beam_y", float(y0 + (y1 - y0) * f))
+        x, y, _ = motion_at(motion, t)
+        dump.at(t, "beam_x", float(x))
+        dump.at(t, "beam_y", float(y))
+
+
+def _lit_spans(path) -> list[tuple[int, int]]:
+    """A curve's lit stretches, (start, end) ns from the beam motion's start: runs of lit steps."""
+    lit = np.concatenate(([False], path.lit, [False])).astype(np.int8)
+    edge = np.flatnonzero(np.diff(lit))
+    t = path.t
+    return list(zip(t[edge[0::2]].tolist(), t[edge[1::2]].tolist()))
 
 
 # ----------------------------------------------------------------- raster scan-out

@@ -88,7 +88,7 @@ class _RunResult:
     to the run's start, its beam-on motions and (made when first needed) their beam samples."""
 
     __slots__ = ("n", "cum", "start", "end", "switch", "xa", "ya", "xb", "yb", "regs", "has_motion", "on",
-                 "m_t0", "m_t1", "rows", "owner", "pcs", "samples", "words", "n_samples")
+                 "m_t0", "m_t1", "rows", "owner", "pcs", "samples", "words", "n_samples", "paths")
 
     def __init__(self):
         self.samples = None
@@ -360,6 +360,7 @@ class BulkExecutor:
         res.words = np.cumsum(run.nxt[i0:] - run.starts[i0:])      # words fetched, after each
         res.has_motion, res.on, res.m_t0, res.m_t1 = has_motion, on, m_t0, m_t1
         res.rows, res.owner, res.pcs = rows, owner, run.nxt[i0:] & 0xFFFF
+        res.paths = {i: cm.path for i, cm in curves if cm.path is not None}    # beam_at on the curves
         return res
 
     def _commit_run(self, res: "_RunResult", limit_ns: int) -> None:
@@ -382,7 +383,8 @@ class BulkExecutor:
                 tr.add_bulk(_BulkBlock(res.start[:k] + shift, res.end[:k] + shift, switches, res.has_motion[:k],
                                        self.state(), columns,
                                        (res.m_t0[:k] + shift, res.m_t1[:k] + shift, res.xb[:k], res.yb[:k],
-                                        res.xa[:k], res.ya[:k], res.on[:k]), words))
+                                        res.xa[:k], res.ya[:k], res.on[:k]), words,
+                                       {i: q for i, q in res.paths.items() if i < k}))
         self.cycles += int(res.cum[last])
         self.instructions += k
         self.words_fetched += int(res.words[last])
@@ -398,6 +400,8 @@ class BulkExecutor:
             j = int(moved[-1])
             self._last_motion = (start0 + int(res.m_t0[j]), start0 + int(res.m_t1[j]), int(res.xb[j]),
                                  int(res.yb[j]), int(res.xa[j]), int(res.ya[j]), bool(res.on[j]))
+            if j in res.paths:
+                self._last_motion += (res.paths[j],)
         if k == res.n and not self.vector_sink and res.n_samples is None:
             res.n_samples = int(self._sample_counts(res.rows)[0].sum()) if len(res.rows) else 0
         if k == res.n and not self.vector_sink and res.n_samples <= self.SAMPLE_BATCH:

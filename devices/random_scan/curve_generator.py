@@ -73,6 +73,36 @@ class CurveMotion(NamedTuple):
     dx: int                 # beam register after it, relative to before
     dy: int
     rows: np.ndarray        # (m, 7): x0, y0, x1, y1 (relative), t0, t1 (ns from the start), kind
+    path: "CurvePath | None"    # every step, lit or not (None: no steps), for ``beam_at``
+
+
+class CurvePath(NamedTuple):
+    """Where the beam is during a curve: the generator's step points, joined by straight chords.
+
+    Relative to the beam motion's start -- times in ns from the instant the beam comes on
+    (the end of ``fetch_cycles``), positions from the beam at the start -- so one path serves
+    every place and time the instruction runs.  Step k goes from point k to point k + 1 between
+    ``t[k]`` and ``t[k + 1]``; ``lit[k]`` says whether the beam is on in it (a line style's gap:
+    off, the beam still moving along the curve).  Read-only arrays."""
+
+    t: np.ndarray           # (n + 1,) int64: 0 ... the beam's cycles in ns
+    x: np.ndarray           # (n + 1,) float64: 0 ... the end point (whole units)
+    y: np.ndarray
+    lit: np.ndarray         # (n,) bool
+
+
+def path_at(path: CurvePath, r):
+    """Position (x, y relative) and whether lit, ``r`` ns (int, or an int array) after the path starts;
+    ``r`` is clipped to the path (before it: its start, unlit there only if step 0 is unlit)."""
+    t = path.t
+    n = len(t) - 1
+    k = np.clip(np.searchsorted(t, r, side="right") - 1, 0, n - 1)
+    s0, s1 = t[k], t[k + 1]
+    span = s1 - s0
+    f = np.where(span > 0, (np.clip(r, s0, s1) - s0) / np.where(span > 0, span, 1), 1.0)
+    x = path.x[k] + (path.x[k + 1] - path.x[k]) * f
+    y = path.y[k] + (path.y[k + 1] - path.y[k]) * f
+    return x, y, path.lit[k]
 
 
 def arc_dda(dxc: int, dyc: int, sweep: int) -> np.ndarray:
@@ -155,9 +185,14 @@ def curve_motion(timing: VectorTiming, code: int, imm: int, operands: tuple, tra
         kind[0] = KIND_JOINED if pen_down else KIND_VECTOR
     rows = np.column_stack((x[:-1], y[:-1], x[1:], y[1:], t[:-1], t[1:], kind)).astype(np.float64)
     on = _dashes(seg, linestyle) if steps else None
+    path = None
+    if steps:
+        path = CurvePath(t - t[0], x, y, np.ones(steps, dtype=bool) if on is None else on)
+        for a in path:
+            a.flags.writeable = False
     if on is not None:
         follows_gap = np.concatenate(([False], ~on[:-1]))
         rows[follows_gap, 6] = KIND_VECTOR
         rows = rows[on]
     rows.flags.writeable = False
-    return CurveMotion(fetch, fetch + beam, steps, dx, dy, rows)
+    return CurveMotion(fetch, fetch + beam, steps, dx, dy, rows, path)

@@ -58,7 +58,8 @@ def _signed(v: int) -> int:
 
 
 # Each handler: (processor, pc, immediate, words, start_ns) -> (cycles, next pc, segs, motion, sync).
-# segs: beam-on motions (x0, y0, x1, y1, t0, t1, kind); motion: (t0, t1, x0, y0, x1, y1, on) for beam_at.
+# segs: beam-on motions (x0, y0, x1, y1, t0, t1, kind); motion: (t0, t1, x0, y0, x1, y1, on) for beam_at
+# (a curve's with its CurvePath as an 8th element: see processor.motion_at).
 
 @_handles("NOP")
 def _nop(p, pc, imm, words, start):
@@ -193,6 +194,8 @@ def _curve(length):
         p.pen_down = True
         tm = p.timing
         motion = (t + c.fetch_cycles * tm.cycle_ns, t + c.cycles * tm.cycle_ns, x0, y0, x1, y1, True)
+        if c.path is not None:
+            motion += (c.path,)                 # beam_at follows the curve, not its chord
         return lead + c.cycles, pc + length, None, motion, False
     return handler
 

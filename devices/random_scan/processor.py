@@ -13,12 +13,36 @@ from __future__ import annotations
 
 from devices.memory import DisplayMemory
 from devices.random_scan.bulk import _BULK_IMM_MAX, BulkExecutor
+from devices.random_scan.curve_generator import path_at
 from devices.random_scan.executor import ScalarExecutor
 from devices.random_scan.light_pen import LightPen
 from devices.random_scan.replay import FrameReplay
 from devices.random_scan.sampling import BeamOutput, VectorSink
 from devices.random_scan.timing import (DISPLAY_FILE_ORDER, IDENTITY, OPCODE, SORTED_BY_COLOUR, STATE_FIELDS,
                                         TUBE_UNITS, Fault, VectorTiming)
+
+
+def motion_at(motion: tuple, t: int) -> tuple[float, float, bool]:
+    """Where a beam motion record puts the beam at time ``t`` (screen units) and whether it is lit.
+
+    A record is ``(t0, t1, x0, y0, x1, y1, on)``: from (x0, y0) at t0 to (x1, y1) at t1 in a
+    straight line, lit if ``on``; before t0 (the instruction's fetch) the beam waits at its
+    start, blanked; from t1 on it is at the end, blanked.  A curve's record (ARC, BEZIER) has
+    an 8th element, its ``curve_generator.CurvePath`` relative to (t0, x0, y0): the beam is on
+    the generator's step chords, interpolated within a step, and lit only in the steps the line
+    style lights.  Every executor (one at a time, bulk, replay) and the VCD trace read the
+    beam through this one function.
+    """
+    t0, t1, x0, y0, x1, y1, on = motion[:7]
+    if t >= t1 or t1 <= t0:
+        return float(x1), float(y1), bool(on and t0 <= t < t1)
+    if t < t0:                      # the instruction's fetch: the beam waits where it was, blanked
+        return float(x0), float(y0), False
+    if len(motion) > 7:
+        dx, dy, lit = path_at(motion[7], t - t0)
+        return float(x0 + dx), float(y0 + dy), bool(on and lit)
+    f = (t - t0) / (t1 - t0)
+    return x0 + (x1 - x0) * f, y0 + (y1 - y0) * f, bool(on)
 
 
 class RandomScanProcessor(ScalarExecutor, BulkExecutor, FrameReplay, LightPen, BeamOutput):
@@ -136,7 +160,7 @@ class RandomScanProcessor(ScalarExecutor, BulkExecutor, FrameReplay, LightPen, B
         self._pending_samples = 0   # samples in _pending (bounded: sampling.SAMPLE_BATCH)
         self._words_gen = -1
         self._words: list[int] = []
-        self._last_motion = None    # (t0, t1, x0, y0, x1, y1, on) of the last instruction, for beam_at
+        self._last_motion = None    # the last instruction's motion record, for beam_at (``motion_at``)
         self._segbuf: list = []     # beam-on motions not yet turned into samples (tuples) ...
         self._segchunks: list = []  # ... and, before those, arrays of them from bulk runs
         self._segrows = 0           # rows in _segchunks
@@ -245,18 +269,15 @@ class RandomScanProcessor(ScalarExecutor, BulkExecutor, FrameReplay, LightPen, B
 
     # ------------------------------------------------------------ beam view
     def beam_at(self, t_ns: int | None = None) -> tuple[float, float, bool]:
-        """Beam position (screen units) and whether it is on, at time ``t_ns`` (default: now)."""
+        """Beam position (screen units) and whether it is on, at time ``t_ns`` (default: now).
+
+        Within the last instruction that moved the beam (``motion_at``): on a vector's line,
+        on a curve's path (the generator's steps), blanked in its fetch cycles, at its end after."""
         t = self.time_ns if t_ns is None else int(t_ns)
         m = self._last_motion
         if m is None:
             return float(self.beam_x), float(self.beam_y), False
-        t0, t1, x0, y0, x1, y1, on = m
-        if t >= t1 or t1 <= t0:
-            return float(x1), float(y1), bool(on and t0 <= t < t1)
-        if t < t0:                      # the instruction's fetch: the beam waits where it was, blanked
-            return float(x0), float(y0), False
-        f = (t - t0) / (t1 - t0)
-        return x0 + (x1 - x0) * f, y0 + (y1 - y0) * f, bool(on)
+        return motion_at(m, t)
 
     @property
     def refresh_hz(self) -> float | None:

@@ -51,9 +51,11 @@ class _BulkBlock:
     """Trace records of a straight-line run executed in bulk: registers as columns (numpy arrays);
     a snapshot tuple is made only when one is asked for."""
 
-    __slots__ = ("start_rel", "end_rel", "switches", "has_motion", "template", "columns", "motion_cols", "words")
+    __slots__ = ("start_rel", "end_rel", "switches", "has_motion", "template", "columns", "motion_cols", "words",
+                 "paths")
 
-    def __init__(self, start_rel, end_rel, switches, has_motion, template, columns, motion_cols, words):
+    def __init__(self, start_rel, end_rel, switches, has_motion, template, columns, motion_cols, words,
+                 paths=None):
         self.start_rel = start_rel
         self.end_rel = end_rel
         self.switches = switches
@@ -62,6 +64,7 @@ class _BulkBlock:
         self.template = template            # the registers a straight-line run does not change
         self.columns = columns              # (position in _STATE_FIELDS, array) of those it does
         self.motion_cols = motion_cols      # t0, t1 (frame-relative), x0, y0, x1, y1, beam on
+        self.paths = paths or {}            # curves: index -> CurvePath (the records' 8th element)
 
     def __len__(self) -> int:
         return len(self.start_rel)
@@ -79,7 +82,8 @@ class _BulkBlock:
         if not self.has_motion[i]:
             return None
         t0, t1, x0, y0, x1, y1, on = (int(c[i]) for c in self.motion_cols)
-        return (t0, t1, x0, y0, x1, y1, bool(on))
+        path = self.paths.get(i)
+        return (t0, t1, x0, y0, x1, y1, bool(on)) + (() if path is None else (path,))
 
 
 class _FrameTrace:
@@ -215,9 +219,8 @@ class FrameReplay:
             self._set_state(tr.state(idx - 1))
             self.busy_until_ns = self._replay_t0 + end_rel
             m = tr.last_motion(idx - 1)
-            if m is not None:
-                t0, t1, x0, y0, x1, y1, on = m
-                self._last_motion = (t0 + self._replay_t0, t1 + self._replay_t0, x0, y0, x1, y1, on)
+            if m is not None:       # times frame-relative; a curve's path (8th element) is time-relative
+                self._last_motion = (m[0] + self._replay_t0, m[1] + self._replay_t0) + m[2:]
         else:
             self.cycles = self._replay_cycles0
             self.colour_switches = self._replay_switches0
@@ -267,8 +270,7 @@ class FrameReplay:
             return
         base = self._frame_start_ns
         if motion is not None:
-            t0, t1, x0, y0, x1, y1, on = motion
-            motion = (t0 - base, t1 - base, x0, y0, x1, y1, on)
+            motion = (motion[0] - base, motion[1] - base) + motion[2:]
         tr.add_scalar(start - base, end - base, self.state(), motion, self.colour_switches - self._entry_switches,
                       self.words_fetched - self._entry_words)
 
