@@ -171,6 +171,122 @@ def test_an_arc_in_sorted_colour_order_is_drawn_in_its_colour_pass():
     assert img[int((1023 - 600) * 128 / 1024), int(500 * 128 / 1024)].sum() > 0
 
 
+# ------------------------------------------------------------------ where the beam is during a curve
+def _chord_distance(x, y, a, b):
+    """Distance of (x, y) from the straight line through a and b."""
+    (ax, ay), (bx, by) = a, b
+    return abs((bx - ax) * (y - ay) - (by - ay) * (x - ax)) / math.dist(a, b)
+
+
+def test_during_an_arc_beam_at_is_on_the_circle_not_on_the_chord():
+    # MOVE_ABS 600, 500 ends at 17,000 ns; the ARC's 4 fetch cycles blank the beam to 17,400,
+    # its 503 steps run lit to 20,600 (step k ends at 17,400 + floor(k * 3200 / 503)); HALT
+    p, _ = single_pass(e("MOVE_ABS", 600, 500), e("ARC", -100, 0, 4096), e("HALT"))
+    p.step()
+    p.step()
+    t0, t1 = 17_400, 20_600
+    assert [p.beam_at(t) for t in (17_000, 17_100, 17_399)] == [(600.0, 500.0, False)] * 3   # fetching
+    ref = np.array(notes_dda_corrected(600.0, 500.0, 500.0, 500.0, math.pi / 2))
+    # at the end of every step the beam is at that DDA point, to the bit of the generator's sums
+    k = np.arange(503)
+    at_steps = np.array([p.beam_at(int(t))[:2] for t in t0 + (k * 3200) // 503])
+    np.testing.assert_allclose(at_steps, ref[:-1], atol=1e-9)
+    # at every cycle boundary of the beam's 32 cycles: on the circle of radius 100 about (500, 500)
+    # within the DDA's own error (the radius grows by sqrt(1 + dA^2) a step: under 0.25 unit over a
+    # quarter turn; a chord of a 0.31-unit step sags 1e-4 inside), lit, and turning counter-clockwise
+    cycles = [p.beam_at(t) for t in range(t0, t1, 100)]
+    xy = np.array([c[:2] for c in cycles])
+    r = np.hypot(xy[:, 0] - 500, xy[:, 1] - 500)
+    assert all(c[2] for c in cycles)
+    assert r.min() >= 100 - 1e-3 and r.max() < 100.25
+    angle = np.arctan2(xy[:, 1] - 500, xy[:, 0] - 500)
+    assert angle[0] == 0 and (np.diff(angle) > 0).all()
+    # ... not on the chord from (600, 500) to (500, 600): half way round the arc bulges 29 units out
+    mid = p.beam_at((t0 + t1) // 2)
+    assert _chord_distance(mid[0], mid[1], (600, 500), (500, 600)) > 28
+    # within a step, the beam is on that step's chord, a fraction of the way along
+    ta, tb = t0 + (100 * 3200) // 503, t0 + (101 * 3200) // 503
+    x, y, on = p.beam_at(ta + 2)
+    f = 2 / (tb - ta)
+    assert on and (x, y) == pytest.approx(tuple(ref[100] + (ref[101] - ref[100]) * f), abs=1e-9)
+    # at the end: the end point, rounded to the beam register's whole units; blanked after
+    assert p.beam_at(t1) == (500.0, 600.0, False)
+    assert p.beam_at(t1 - 1)[2] and math.dist(p.beam_at(t1 - 1)[:2], (500, 600)) < 0.4
+    assert p.beam_at(50_000) == (500.0, 600.0, False)
+
+
+def test_beam_at_on_a_bezier_passes_through_its_exact_points():
+    p, _ = single_pass(e("MOVE_ABS", 100, 100), e("BEZIER", 0, 300, 300, 300, 300, 0, imm=4), e("HALT"))
+    p.step()
+    cyc = p.step()
+    start = p.busy_until_ns - cyc * 100
+    t0, t1 = start + 11 * 100, p.busy_until_ns
+    beam = (t1 - t0)
+    pts = [p.beam_at(t0 + (k * beam) // 4) for k in range(5)]     # the ends of its 4 steps
+    # the Bernstein form at u = k/4 of P0 (100,100) P1 (100,400) P2 (400,400) P3 (400,100), exactly
+    assert [pt[:2] for pt in pts] == [(100.0, 100.0), (146.875, 268.75), (250.0, 325.0), (353.125, 268.75),
+                                      (400.0, 100.0)]
+    assert all(pt[2] for pt in pts[:4]) and not pts[4][2]
+    # half way through step 1 the beam is half way along its chord, not on the P0-P3 chord (y = 100)
+    x, y, on = p.beam_at(t0 + (beam // 4 + beam // 2) // 2)
+    assert on and y > 250 and (x, y) == pytest.approx((198.4375, 296.875), abs=1.5)
+
+
+def test_a_dashed_arc_moves_the_beam_along_the_arc_dark_in_the_gaps():
+    # a full circle, dashed (24 units on of every 40): 16 dashes; the beam keeps to the circle in the
+    # gaps, blanked, and is lit exactly while the rows handed to the tube are being drawn
+    p, sink = single_pass(e("SET_LINESTYLE", imm=1), e("MOVE_ABS", 600, 500), e("ARC", -100, 0, 16384),
+                          e("HALT"))
+    for _ in range(3):
+        p.step()
+    rows = sink.all()
+    t0, t1 = p._last_motion[:2]
+    ts = np.arange(t0, t1, 10)
+    beam = [p.beam_at(int(t)) for t in ts]
+    lit = np.array([b[2] for b in beam])
+    drawn = ((rows[:, 4][None, :] <= ts[:, None]) & (ts[:, None] < rows[:, 5][None, :])).any(axis=1)
+    np.testing.assert_array_equal(lit, drawn)
+    assert 0.5 < lit.mean() < 0.7 and (~lit).sum() > 100
+    xy = np.array([b[:2] for b in beam])
+    r = np.hypot(xy[:, 0] - 500, xy[:, 1] - 500)
+    assert np.abs(r - 100).max() < 1.0             # a whole turn: the DDA's radius grows under 1 unit
+    gaps = xy[~lit]
+    assert np.ptp(gaps[:, 0]) > 190 and np.ptp(gaps[:, 1]) > 190      # the gaps are all the way round
+
+
+def test_bulk_and_replayed_frames_put_the_beam_on_the_curve_where_one_at_a_time_does():
+    """A segment body with an arc (dashed) and a Bezier, run in bulk and replayed, against the
+    reference executor: ``beam_at`` at every 50 ns through both curves, frame after frame."""
+    body = [e("MOVE_ABS", 600, 500), e("SET_LINESTYLE", imm=1), e("ARC", -100, 0, 6000),
+            e("SET_LINESTYLE", imm=0), e("BEZIER", 0, 300, 300, 300, 300, 0, imm=9)]
+    procs = []
+    for bulk, replay in ((True, True), (False, True), (False, False)):
+        memory = DisplayMemory(4096)
+        memory.write(0, isa.words(e("CALL", 256), e("END_FRAME"), e("JUMP", 0)))
+        memory.write(256, isa.words(*body, e("RETURN")))
+        p = RandomScanProcessor(memory, CRT(64, 64, "P31"), bulk_execution=bulk, replay_frames=replay)
+        p.BULK_MIN_INSTRUCTIONS = 1
+        procs.append(p)
+    bulk, replayed, ref = procs
+    period = ref.timing.refresh_period_ns
+    paths = {"bulk": 0, "replay": 0}
+    for frame in range(4):
+        for offset in range(17_500, 80_000, 2_500):          # inside the arc, then the Bezier
+            t = frame * period + offset
+            for p in procs:
+                p.run_until(t)
+            m = ref._last_motion
+            assert len(m) == 8                              # a curve's record: with its path
+            if len(bulk._last_motion) == 8 and bulk._runs:
+                paths["replay" if bulk._replay is not None else "bulk"] += 1
+            want = [ref.beam_at(int(u)) for u in range(m[0] - 200, m[1] + 200, 50)]
+            for p in (bulk, replayed):
+                assert p._last_motion[:7] == m[:7]
+                assert [p.beam_at(int(u)) for u in range(m[0] - 200, m[1] + 200, 50)] == want
+    assert paths["bulk"] and paths["replay"]
+    assert replayed._traces and not ref._traces
+
+
 # ------------------------------------------------------------------ every device, bulk and replay
 _curve = st.one_of(
     st.tuples(st.integers(-200, 200), st.integers(-200, 200), st.integers(-20000, 20000))
