@@ -7,6 +7,7 @@ its address, where the beam is at every cycle boundary, when it is lit.
 """
 from __future__ import annotations
 
+import math
 import re
 from bisect import bisect_right
 from pathlib import Path
@@ -218,3 +219,36 @@ def test_what_cannot_be_traced_is_one_clear_error(tmp_path, capsys):
     m.run(1_000)
     with pytest.raises(ValueError, match="cannot start at 0 ns"):
         m.trace(tmp_path / "x.vcd", 0, 2_000)
+
+
+def test_a_curve_is_traced_along_the_curve_generator_steps_lit_only_in_its_dashes(tmp_path):
+    """A quarter circle (solid), then a half circle dashed (24 units on of every 40): the deflection
+    at every cycle boundary is where ``beam_at`` puts the beam -- on the circle, not the chord --
+    and ``beam_on`` goes off in the dashes' gaps."""
+    from firmware import isa
+    from firmware.isa import encode as e
+    words = isa.words(e("MOVE_ABS", 600, 500), e("ARC", -100, 0, 4096), e("SET_LINESTYLE", imm=1),
+                      e("ARC", 0, -100, 8192), e("END_FRAME"), e("JUMP", 0))
+    m = Machine(width=64, height=64)
+    m.load(words)
+    m.trace(tmp_path / "c.vcd", 0, 60_000)
+    sig = read_back(tmp_path / "c.vcd")
+    ref, instructions, beam = stepped(words, 60_000)
+    for t, (x, y, on) in beam.items():
+        assert value_at(sig["beam_x"], t) == pytest.approx(x, abs=1e-9), t
+        assert value_at(sig["beam_y"], t) == pytest.approx(y, abs=1e-9), t
+        assert value_at(sig["beam_on"], t) == int(on), t
+    # MOVE_ABS 17,000 ns; the first ARC blanks 4 fetch cycles, then is lit 32 cycles to 20,600
+    arc = [(t, x, y) for t, (x, y, on) in beam.items() if 17_400 <= t < 20_600]
+    assert len(arc) == 32
+    r = [math.hypot(x - 500, y - 500) for _, x, y in arc]
+    assert min(r) >= 100 - 1e-3 and max(r) < 100.25                 # the DDA's radius, not the chord's
+    assert [v for t, v in sig["beam_on"] if 17_400 <= t <= 20_600] == [1, 0]
+    # the second (dashed) ARC (at address 8), about (500, 500) from (500, 600) half way round: 314
+    # units in dashes 24 on of every 40 -- eight dashes, the beam still on the circle in the gaps
+    [(start, _, end)] = [i for i in instructions if i[1] == 8]
+    on = [(t, v) for t, v in sig["beam_on"] if start < t <= end]
+    assert [v for _, v in on] == [1, 0] * 8
+    half = [(x, y, lit) for t, (x, y, lit) in beam.items() if start + 400 <= t < end]
+    assert any(lit for *_, lit in half) and not all(lit for *_, lit in half)
+    assert max(abs(math.hypot(x - 500, y - 500) - 100) for x, y, _ in half) < 0.5
