@@ -18,6 +18,7 @@ from devices.random_scan import KIND_JOINED, KIND_VECTOR, RandomScanProcessor, V
 from devices.random_scan.curve_generator import arc_dda
 from firmware import isa
 from firmware.isa import encode as e
+from tests.devices.test_random_scan import assert_same_beam_through_the_last_motion
 
 
 class ListSink:
@@ -332,6 +333,7 @@ def test_bulk_and_replay_run_curves_exactly_as_one_instruction_at_a_time(body, x
         assert (fast.cycles, fast.instructions, fast.frames, fast.busy_until_ns) == \
             (slow.cycles, slow.instructions, slow.frames, slow.busy_until_ns)
         assert fast.beam_at() == slow.beam_at()
+        assert_same_beam_through_the_last_motion(fast, slow)
     assert fast._runs and fast._traces
     np.testing.assert_array_equal(crt_fast.luminance(), crt_slow.luminance())
 

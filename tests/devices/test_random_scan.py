@@ -264,6 +264,19 @@ def _assert_same(fast, slow):
     assert (fast.cycles, fast.instructions, fast.frames, fast.colour_switches, fast.busy_until_ns) == \
         (slow.cycles, slow.instructions, slow.frames, slow.colour_switches, slow.busy_until_ns)
     assert fast.beam_at() == slow.beam_at()
+    assert_same_beam_through_the_last_motion(fast, slow)
+
+
+def assert_same_beam_through_the_last_motion(fast, slow, n=16):
+    """``beam_at`` the same at ``n`` + 2 instants from before the last beam motion to after it (on a
+    curve's path, if it is a curve: bulk and replayed records carry the path as executed ones do)."""
+    m = slow._last_motion
+    if m is None:
+        assert fast._last_motion is None
+        return
+    assert fast._last_motion[:7] == m[:7] and len(fast._last_motion) == len(m)
+    for t in np.linspace(m[0] - 150, m[1] + 150, n + 2).astype(np.int64).tolist():
+        assert fast.beam_at(t) == slow.beam_at(t), t
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -284,12 +297,16 @@ def test_bulk_execution_matches_one_instruction_at_a_time(bodies, transforms, in
     np.testing.assert_array_equal(crt_fast.luminance(), crt_slow.luminance())
 
 
-def _long_segment(n=60, seed=5):
+def _long_segment(n=60, seed=5, curves=False):
     rng = np.random.default_rng(seed)
     body = [e("SET_INTENSITY", imm=5), e("MOVE_ABS", 100, 100)]
     for i in range(n):
         body.append(e("LINE_ABS", int(rng.integers(0, 1024)), int(rng.integers(0, 1024))) if i % 3
                     else e("LINE_REL", int(rng.integers(-80, 81)), int(rng.integers(-80, 81))))
+        if curves and i % 7 == 3:
+            body.append(e("ARC", int(rng.integers(-90, 91)), int(rng.integers(-90, 91)), int(rng.integers(-9000, 9000)))
+                        if i % 2 else e("BEZIER", *(int(v) for v in rng.integers(-200, 201, 6)),
+                                        imm=int(rng.integers(1, 30))))
         if i % 17 == 5:
             body += [e("SET_LINESTYLE", imm=i % 4), e("TEXT", text="AB"), e("SET_COLOUR", imm=i % 4)]
     return body
@@ -298,12 +315,16 @@ def _long_segment(n=60, seed=5):
 def test_registers_and_beam_inside_a_bulk_run_are_exact_at_every_instant():
     """Stopped at any instant inside a run, the processor shows the registers and the beam of
     the instruction in progress, exactly as when executing one instruction at a time."""
-    (fast, _, crt_fast), (slow, _, crt_slow) = _pair([_long_segment()], [(4096, 300, -200, 4096, 20, 10)])
+    (fast, _, crt_fast), (slow, _, crt_slow) = _pair([_long_segment(curves=True)],
+                                                     [(4096, 300, -200, 4096, 20, 10)])
+    curves = 0
     for t in range(2_000, 400_000, 7_919):
         fast.run_until(t)
         slow.run_until(t)
         _assert_same(fast, slow)
         assert fast.beam_at(t - 333) == slow.beam_at(t - 333)
+        curves += len(slow._last_motion) == 8
+    assert curves >= 3                  # stopped inside or just after an ARC or BEZIER (4 of 50 stops)
     np.testing.assert_array_equal(crt_fast.luminance(), crt_slow.luminance())
 
 
