@@ -1169,18 +1169,10 @@ class CRT:
             sw, sh = check_shown_size(size, w, h)
             if (sw, sh) != (w, h):
                 return self._image_shown(out, sw, sh)
-        if out is None:
-            out = (np.zeros if any(self._dark_rgb) else np.empty)((h, w, 3), dtype=np.uint8)
-            fresh = True
-        else:
-            self._check_out(out, w, h)
-            fresh = False
-        layers = self.phosphor.layers
-        plans = [self._plan(coefficients) for coefficients in self._eye_coef]
-        lit = [li for li, plan in enumerate(plans) if plan is not None]
+        out, fresh, plans, lit = self._image_start(out, w, h)
         if not lit:
-            out.fill(0)
             return out
+        layers = self.phosphor.layers
         unit = self._exposure_scale * self._tone_scale
         halo = max(plans[li][2] for li in lit)
         mixes = self._mixes(lit, out, fresh)
@@ -1250,20 +1242,27 @@ class CRT:
             self._shown = _ShownBuffers(self, w, h)
         return self._shown
 
-    def _image_shown(self, out, w: int, h: int) -> np.ndarray:
-        """``image(size=(w, h))`` below the tube's own size (see ``image``)."""
+    def _image_start(self, out, w: int, h: int):
+        """The output of a read-out of w x h pixels (``out`` checked, or a new one, and whether it
+        is fresh), the layers' read-out plans and which layers are lit (none: ``out`` is black)."""
         if out is None:
             out = (np.zeros if any(self._dark_rgb) else np.empty)((h, w, 3), dtype=np.uint8)
             fresh = True
         else:
             self._check_out(out, w, h)
             fresh = False
-        layers = self.phosphor.layers
         plans = [self._plan(coefficients) for coefficients in self._eye_coef]
         lit = [li for li, plan in enumerate(plans) if plan is not None]
         if not lit:
             out.fill(0)
+        return out, fresh, plans, lit
+
+    def _image_shown(self, out, w: int, h: int) -> np.ndarray:
+        """``image(size=(w, h))`` below the tube's own size (see ``image``)."""
+        out, fresh, plans, lit = self._image_start(out, w, h)
+        if not lit:
             return out
+        layers = self.phosphor.layers
         buf = self._shown_buffers(w, h)
         # each class's spot in shown pixels along each axis (s tube pixels a shown pixel:
         # sigma^2 / s^2), less what the tent's own spread already gives it; the blur is folded
