@@ -11,16 +11,13 @@ Double buffering as on the ``raster`` board (the swap waits for vertical blank).
 """
 from __future__ import annotations
 
-from devices.crt import CRT
 from devices.framebuffer import FrameBuffer, VideoMemory
 from devices.memory import DEFAULT_WORDS
-from devices.raster_scan import VGA_640x480_60, RasterScan, RasterTiming
 from devices.sm.config import SMConfig
 from devices.sm.core import STALL_REASONS
 from devices.sm.gpu import GPU
 from emulator.boards.base import BoardBase
-from emulator.boards.raster import RasterBoard
-from firmware.scan_convert import RasterWorkstation
+from emulator.boards.raster import RasterBoard, raster_timing, square_viewport
 from firmware.sm.renderer import SMRenderer
 
 WORK_BYTES = 1 << 20                 # room for 32,768 work items after the frame buffers
@@ -35,9 +32,7 @@ class GPUBoard(RasterBoard):
                  height: int | None = None, memory_words: int = DEFAULT_WORDS, timing=None,
                  n_sms: int = 2, sm_config: SMConfig | None = None):
         BoardBase.__init__(self, device, ws_type, memory_words)
-        tm = timing or VGA_640x480_60
-        if not isinstance(tm, RasterTiming):
-            raise ValueError("a raster device's timing is a devices.raster_scan.RasterTiming")
+        tm = raster_timing(timing)
         buffer_bytes = -(-tm.h_active * tm.v_active // 128) * 128     # whole DRAM lines
         self.video_memory = VideoMemory(2 * buffer_bytes + WORK_BYTES)
         self.gpu = GPU(sm_config or SMConfig(), n_sms=n_sms, memory=self.video_memory)
@@ -45,17 +40,8 @@ class GPUBoard(RasterBoard):
                                        base_addresses=(0, buffer_bytes))
         width, height = self.tube_size(width, height, tm)
         self.crt = self.make_tube(width, height, phosphor, tm)
-        side = min(tm.h_active, tm.v_active)
-        renderer = SMRenderer(self.memory, self.framebuffer, self.gpu, 2 * buffer_bytes,
-                              viewport=((tm.h_active - side) // 2, (tm.v_active - side) // 2, side))
-        for i, rgb in enumerate(renderer.colour_table):
-            self.framebuffer.set_colour_representation(i, *(int(c) / 255 for c in rgb))
-        self.firmware = RasterWorkstation(self.display_file, renderer)
-        self.firmware.regenerate("power on")
-        self.processor = RasterScan(self.framebuffer, self.crt, tm, energy_per_pixel=self.gun_drive())
-
-    def make_tube(self, width, height, phosphor, timing):
-        return CRT(width=width, height=height, phosphor=phosphor)
+        self.power_on(SMRenderer(self.memory, self.framebuffer, self.gpu, 2 * buffer_bytes,
+                                 viewport=square_viewport(tm)), tm)
 
     # --------------------------------------------------------------- single step
     @property

@@ -21,6 +21,21 @@ from emulator.boards.base import MAX_TUBE_SIDE, TUBE_UNITS, BoardBase
 from firmware.scan_convert import RasterRenderer, RasterWorkstation
 
 
+def raster_timing(timing) -> RasterTiming:
+    """A raster board's timing (VGA 640 x 480 at 60 Hz by default), checked."""
+    tm = timing or VGA_640x480_60
+    if not isinstance(tm, RasterTiming):
+        raise ValueError("a raster device's timing is a devices.raster_scan.RasterTiming")
+    return tm
+
+
+def square_viewport(tm: RasterTiming) -> tuple[int, int, int]:
+    """The square tube face on the 4:3 raster: its largest centred square (column, row, side), as
+    a GKS workstation transformation keeps the aspect ratio."""
+    side = min(tm.h_active, tm.v_active)
+    return (tm.h_active - side) // 2, (tm.v_active - side) // 2, side
+
+
 class RasterBoard(BoardBase):
     """A frame-buffer display: display file -> scan conversion -> video memory -> scan-out -> tube."""
 
@@ -33,21 +48,18 @@ class RasterBoard(BoardBase):
                  height: int | None = None, memory_words: int = DEFAULT_WORDS, timing=None, **tube_options):
         super().__init__(device, ws_type, memory_words)
         self.tube_options = self.check_tube_options(tube_options)
-        tm = timing or VGA_640x480_60
-        if not isinstance(tm, RasterTiming):
-            raise ValueError("a raster device's timing is a devices.raster_scan.RasterTiming")
+        tm = raster_timing(timing)
         buffer_bytes = tm.h_active * tm.v_active          # 8 bits per pixel
         self.video_memory = VideoMemory(2 * buffer_bytes)
         self.framebuffer = FrameBuffer(self.video_memory, tm.h_active, tm.v_active, 8,
                                        base_addresses=(0, buffer_bytes))
         width, height = self.tube_size(width, height, tm)
         self.crt = self.make_tube(width, height, phosphor, tm)
-        # the square tube face on the 4:3 raster: its largest centred square, as a GKS
-        # workstation transformation keeps the aspect ratio
-        side = min(tm.h_active, tm.v_active)
-        renderer = RasterRenderer(self.memory, self.framebuffer,
-                                  viewport=((tm.h_active - side) // 2, (tm.v_active - side) // 2, side))
-        # the colour table of the frame buffer holds the renderer's colours (index -> RGB)
+        self.power_on(RasterRenderer(self.memory, self.framebuffer, viewport=square_viewport(tm)), tm)
+
+    def power_on(self, renderer, tm: RasterTiming) -> None:
+        """The firmware on ``renderer`` and the scan-out: the frame buffer's colour table holds the
+        renderer's colours (index -> RGB), the display file is rendered once, the beam starts."""
         for i, rgb in enumerate(renderer.colour_table):
             self.framebuffer.set_colour_representation(i, *(int(c) / 255 for c in rgb))
         self.firmware = RasterWorkstation(self.display_file, renderer)

@@ -463,14 +463,6 @@ class Descriptions:
         return DeviceState(int(mode), int(echo), initial, int(echo_type), tuple(float(v) for v in area),
                            float(low), float(high))
 
-    def _ndc_to_wc_of(self, n: int, points) -> np.ndarray:
-        t = self._ntran[n]
-        wx0, wx1, wy0, wy1 = t.window
-        vx0, vx1, vy0, vy1 = t.viewport
-        p = np.asarray(points, dtype=np.float64).reshape(-1, 2)
-        return np.column_stack([wx0 + (p[:, 0] - vx0) * (wx1 - wx0) / (vx1 - vx0),
-                                wy0 + (p[:, 1] - vy0) * (wy1 - wy0) / (vy1 - vy0)])
-
     def inquire_locator_device_state(self, ws_id: int, device: int = 1) -> DeviceState:
         return self._device_state(ws_id, 1, device)
 

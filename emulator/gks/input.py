@@ -59,10 +59,16 @@ class Input:
             vx0, vx1, vy0, vy1 = self._ntran[n].viewport
             if pts.size == 0 or ((pts[:, 0] >= vx0) & (pts[:, 0] <= vx1) & (pts[:, 1] >= vy0)
                                  & (pts[:, 1] <= vy1)).all():
-                wx0, wx1, wy0, wy1 = self._ntran[n].window
-                sx, sy = (wx1 - wx0) / (vx1 - vx0), (wy1 - wy0) / (vy1 - vy0)
-                return n, np.column_stack([wx0 + (pts[:, 0] - vx0) * sx, wy0 + (pts[:, 1] - vy0) * sy])
+                return n, self._ndc_to_wc_of(n, pts)
         return 0, pts
+
+    def _ndc_to_wc_of(self, n: int, points) -> np.ndarray:
+        t = self._ntran[n]
+        wx0, wx1, wy0, wy1 = t.window
+        vx0, vx1, vy0, vy1 = t.viewport
+        p = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        sx, sy = (wx1 - wx0) / (vx1 - vx0), (wy1 - wy0) / (vy1 - vy0)
+        return np.column_stack([wx0 + (p[:, 0] - vx0) * sx, wy0 + (p[:, 1] - vy0) * sy])
 
     def _wc_to_ndc_of(self, n: int, points) -> np.ndarray:
         t = self._ntran[n]
