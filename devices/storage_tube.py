@@ -236,6 +236,8 @@ class StorageTube:
         self._dirty: list[np.ndarray] = []      # flat pixels stored since the last image()
         self._dirty_count = 0
         self._full_dirty = True
+        self._generation = 0            # counts changes of the stored picture (_shown_cache's key)
+        self._shown_cache = None        # (key, shown-size image) of a still picture
         self._last_out = None
         self._last_u = np.zeros(0, dtype=np.int64)
         self._stamp = None              # scratch table of _group_pixels (made when first needed)
@@ -495,6 +497,7 @@ class StorageTube:
         return (r >= 0) & (r < self.height) & (c >= 0) & (c < self.width)
 
     def _mark_dirty(self, flat) -> None:
+        self._generation += 1
         if self._full_dirty:
             return
         self._dirty.append(flat)
@@ -588,6 +591,7 @@ class StorageTube:
             self._stored.fill(False)
             self._fill_rgb(self._bg_rgb)
             self._blank = True
+        self._generation += 1
         self._full_dirty = True
         self._dirty = []
         return self.erase_end_ns
@@ -637,19 +641,28 @@ class StorageTube:
 
         With ``size=(w, h)`` (at most the tube's pixels) the face as shown at that size,
         h x w x 3: its light (``luminance``) averaged over each shown pixel, then coloured.
+        A still picture (nothing stored, erased or fading since the last such call at this
+        size) is not averaged again: it is the same picture.
         """
         if size is not None:
             area, (w, h) = shown_area(self, self.height, self.width, size)
             if area is not None:
-                level = area(self.luminance())
-                q = np.minimum(np.maximum(level, 0.0) * np.float32(255.0) + np.float32(0.5),
-                               np.float32(255.0)).astype(np.uint8)
                 if out is None:
                     out = np.empty((h, w, 3), dtype=np.uint8)
                 elif out.shape != (h, w, 3) or out.dtype != np.uint8:
                     raise ValueError(f"out must be a {h}x{w}x3 uint8 array")
+                still = not self.is_erasing() and self._transient_light()[0] is None
+                key = (w, h, self.stored_level, self.background_level, self._generation)
+                cache = self._shown_cache
+                if still and cache is not None and cache[0] == key:
+                    np.copyto(out, cache[1])
+                    return out
+                level = area(self.luminance())
+                q = np.minimum(np.maximum(level, 0.0) * np.float32(255.0) + np.float32(0.5),
+                               np.float32(255.0)).astype(np.uint8)
                 for c in range(3):
                     np.take(self._lut[c], q, out=out[:, :, c])
+                self._shown_cache = (key, out.copy()) if still else None
                 return out
         reuse = out is not None and out is self._last_out and not self._full_dirty
         if out is None:
@@ -695,6 +708,7 @@ class StorageTube:
 
     def clear(self) -> None:
         """Power-on state: nothing stored, no light, no erase running (keeps time)."""
+        self._generation += 1
         self._stored.fill(False)
         self._fill_rgb(self._bg_rgb)
         self._blank = True

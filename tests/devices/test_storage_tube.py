@@ -147,6 +147,50 @@ def test_patched_image_equals_fresh_image():
         assert (out == t.image()).all(), step
 
 
+def test_a_still_picture_at_the_shown_size_is_the_picture_worked_out_afresh():
+    """The face shown smaller than the tube (``image(size=...)``) is averaged again only when
+    something changed: a still stored picture is kept; a new trace, fading light, an erase, or
+    other levels all show at once.  At every step it equals the picture of a fresh tube in the
+    same state (whose first shown picture cannot come from a kept one)."""
+    def fresh_shown(t):
+        t._shown_cache = None
+        return t.image(size=(64, 48))
+
+    t = StorageTube(128, 97)
+    rng = np.random.default_rng(2)
+    now = 0
+    computed = 0
+    real_luminance = t.luminance
+
+    def counting_luminance():
+        nonlocal computed
+        computed += 1
+        return real_luminance()
+    t.luminance = counting_luminance
+    for step in range(40):
+        now += 30 * MS                                # a fading trace is gone after ~81 ms
+        t.advance_to(now)
+        if step % 10 == 0:
+            t.write_vectors(rng.uniform(0, 128, 2), rng.uniform(0, 97, 2), rng.uniform(0, 128, 2),
+                            rng.uniform(0, 97, 2), now, now + MS, MODE_STORE)
+        if step == 25:
+            t.erase(t.time_ns)
+        if step == 33:
+            t.stored_level *= 0.8
+        shown = t.image(size=(64, 48))
+        before = computed
+        assert (shown == fresh_shown(t)).all(), step
+        assert computed == before + 1
+    # of the 40 shown pictures, those while a trace faded (4 from each of the writes at steps 0,
+    # 10 and 20) or the face was erased (from step 25 to the end) were averaged again: 12 + 15;
+    # the still ones were not
+    assert computed - 40 == 27
+    t.advance_to(now + 2000 * MS)
+    first = t.image(size=(64, 48))
+    before = computed
+    assert (t.image(size=(64, 48)) == first).all() and computed == before
+
+
 def test_bad_input_is_rejected_without_changing_state():
     t = tube()
     t.write_vectors(0.0, 0.5, 100.0, 0.5, 0, MS)
