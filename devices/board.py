@@ -91,6 +91,14 @@ class Board(Protocol):
         """Edit the display file where the hardware allows it (the refresh sync)."""
 
     @property
+    def settled(self) -> bool:
+        """Every change the board was given is on the screen.  A refreshed board shows a change
+        in its next refresh, so it always is; a storage tube is not while it erases and redraws."""
+
+    def settle(self, limit_ns: int) -> bool:
+        """Run until ``settled`` or until ``limit_ns``, whichever is first; whether it settled."""
+
+    @property
     def beam(self) -> tuple[float, float, bool]:
         """Beam position in screen units and whether it is lit, now."""
 

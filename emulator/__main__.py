@@ -139,6 +139,9 @@ def machine_from_args(args, device: str | None = None):
     return Machine(device=device, phosphor=phosphor or DEFAULT_PHOSPHOR, timing=timing, **kw)
 
 
+DEMO_SETTLE_NS = 5_000_000_000
+
+
 def _demo(args) -> int:
     from emulator.demo import run_demo
 
@@ -167,6 +170,9 @@ def _demo(args) -> int:
              run=None if recorder is None else (lambda m, ns: recorder.run_until(m, m.time_ns + ns)))
     if recorder is not None:                 # pictures at 0, 1/fps, ... before the end: it plays for the run's time
         print(recorder.save(args.record))
+    # the picture once the board has shown the demo's last change: a storage tube may still be
+    # erasing and redrawing at the end of the run (at most a few seconds more)
+    machine.settle(machine.time_ns + DEMO_SETTLE_NS)
     _finish(args, machine)
     return 0
 

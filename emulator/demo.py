@@ -11,6 +11,15 @@ Segments (names are GKS segment names):
 
 All changes are made by the firmware at the refresh sync (``Machine.at_sync``),
 so every run is the same to the cycle and to the pixel.
+
+Every scene is paced to the board (``SCENES`` holds the paced steps), as a host paces itself
+to a slow terminal: a change is sent only when the board has shown the one before it
+(``Board.settled``), and the picture has then stood as long as showing it took.  A refreshed
+tube shows a change in its next refresh, so nothing waits there; a storage tube erases its whole
+face for every change that takes something away (0.5 s) and redraws, so there the spinner turns
+about once a second and its picture stands about half of the time.  Without the pacing its
+changes would queue erase after erase and the storage tube would show nothing but the flash.
+A step that waits is not lost: the scene's next change is its picture of that later time.
 """
 from __future__ import annotations
 
@@ -103,11 +112,13 @@ def setup(machine: Machine) -> None:
 
 def step(machine: Machine, frame: int, frames: int = 120, spin_every: int = 4) -> None:
     """The demo's schedule: after refresh ``frame`` (1, 2, ...) of a run of ``frames``,
-    delete segment 3 at a third of the way and rebuild the spinner every ``spin_every``."""
+    delete segment 3 at a third of the way (or at the first step after it: ``SCENES`` paces the
+    steps, see the module's docstring) and rebuild the spinner every ``spin_every``."""
     delete_at = max(1, frames // 3)
-    if frame == delete_at or frame % spin_every == 0:
+    doomed = frame >= delete_at and DOOMED in machine.display_file.names()
+    if doomed or frame % spin_every == 0:
         with machine.at_sync() as store:
-            if frame == delete_at:
+            if doomed:
                 store.delete_segment(DOOMED)
             if frame % spin_every == 0:
                 spinner_frame(machine, frame * 0.05)
@@ -308,9 +319,47 @@ def cycle_3d(machine: Machine) -> str | None:
     return f"3-D: {shading} shading, {method}"
 
 
-SCENES = {"segments": (setup, step), "morph": (morph_setup, morph_step), "cube": (cube_setup, cube_step),
-          "teapot": _mesh_scene(teapot_mesh, (0.0, 1.4, 4.2), 30.0, 0.0),
-          "terrain": _mesh_scene(terrain_mesh, (0.0, 3.0, 5.5), 6.0, 0.0)}
+class _Pace:
+    """When a scene's last slow change was sent, and when the board was first seen to show it."""
+
+    __slots__ = ("sent", "shown")
+
+    def __init__(self):
+        self.sent = self.shown = None
+
+
+_paces: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
+def paced(scene_step):
+    """``scene_step`` paced to the board (see the module's docstring)."""
+    def step_when_ready(machine: Machine, frame: int, frames: int = 120, *every) -> None:
+        pace = _paces.setdefault(machine, _Pace())
+        board = machine.board
+        if not board.settled:
+            pace.shown = None
+            return
+        if pace.sent is not None:
+            if pace.shown is None:
+                pace.shown = frame
+            if frame - pace.shown < pace.shown - pace.sent:
+                return                          # the picture stands as long as it took to show
+        scene_step(machine, frame, frames, *every)
+        if not board.settled:                   # this change takes the board time to show
+            pace.sent, pace.shown = frame, None
+    step_when_ready.__doc__ = scene_step.__doc__
+    return step_when_ready
+
+
+def _paced(setup_and_step):
+    scene_setup, scene_step = setup_and_step
+    return scene_setup, paced(scene_step)
+
+
+SCENES = {"segments": _paced((setup, step)), "morph": _paced((morph_setup, morph_step)),
+          "cube": _paced((cube_setup, cube_step)),
+          "teapot": _paced(_mesh_scene(teapot_mesh, (0.0, 1.4, 4.2), 30.0, 0.0)),
+          "terrain": _paced(_mesh_scene(terrain_mesh, (0.0, 3.0, 5.5), 6.0, 0.0))}
 
 
 def run_demo(machine: Machine, frames: int = 120, spin_every: int | None = None, on_frame=None, run=None,

@@ -298,8 +298,7 @@ def run_until_sync(machine, limit_ns: int | None = None) -> int:
         return t
     p = machine.processor
     if p.single_pass:
-        machine.firmware.run_to_idle(limit)
-        if not machine.firmware.idle:
+        if not machine.settle(limit):            # Board.settle: everything queued is on the screen
             raise AssertionError(f"the storage tube's controller is still busy at {machine.time_ns} ns")
         return machine.time_ns
     if p.halted:

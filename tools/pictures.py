@@ -8,11 +8,13 @@
 * ``teapot-gpu.png``: ``demo --device gpu --scene teapot`` after two refresh periods -- the Newell
   teapot drawn by the SMs' vertex and fragment kernels: the frame buffer through its colour
   table (3-3-2), as a colour monitor would show it (the board's own tube is a green P31);
+* ``window-dvst.png``: the window on the storage-tube demo while its picture stands;
 * ``painters-failure.png``: the cyclic strips and the piercing pair (``pipeline3d.shapes``) drawn
   on the SMs at 320 x 240, Z-buffer on the left, the painter's depth sort on the right (each
   wrong corner / the wrong half of the pierced triangle shows on the right).
 
-Every picture is deterministic: the same command writes the same bytes.
+Every picture is deterministic: the same command writes the same bytes (but for the window's
+status line, which shows the wall-clock frame rate).
 """
 from __future__ import annotations
 
@@ -35,6 +37,7 @@ def demo_picture(device: str, directory: Path = IMAGES) -> Path:
     board = registry.entry(device).board_class()
     size = {} if not board.has_program_counter else {"width": VECTOR_TUBE_PX, "height": VECTOR_TUBE_PX}
     m = run_demo(Machine(device=device, **size), frames=120)
+    m.settle(m.time_ns + 5_000_000_000)      # as the demo command: the last change on the screen
     return Path(save_image(Path(directory) / f"demo-{device}.png", m.screen))
 
 
@@ -96,7 +99,19 @@ def painters_failure(directory: Path = IMAGES) -> Path:
     return Path(save_image(Path(directory) / "painters-failure.png", img))
 
 
-PICTURES = {"shadow-mask-zoom": shadow_mask_zoom, "teapot-gpu": teapot_picture, "painters-failure": painters_failure}
+def window_dvst(directory: Path = IMAGES) -> Path:
+    """The window on the storage-tube demo, 80 refresh periods in (1.33 s): the picture stands
+    between two of the paced spinner's erases (``emulator.demo``)."""
+    from emulator.machine import Machine
+    from emulator.window import run_demo_window
+
+    path = Path(directory) / "window-dvst.png"
+    run_demo_window([Machine(device="dvst")], demo_frames=120, frames=80, headless=True, screenshot=str(path))
+    return path
+
+
+PICTURES = {"shadow-mask-zoom": shadow_mask_zoom, "teapot-gpu": teapot_picture, "painters-failure": painters_failure,
+            "window-dvst": window_dvst}
 
 
 def main(argv=None) -> int:

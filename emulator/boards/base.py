@@ -86,6 +86,14 @@ class BoardBase:
     def run_until(self, t_ns: int) -> None:
         self.processor.run_until(int(t_ns))
 
+    @property
+    def settled(self) -> bool:
+        """A refreshed board shows every change in its next refresh: nothing is outstanding."""
+        return True
+
+    def settle(self, limit_ns: int) -> bool:
+        return self.settled
+
     # ------------------------------------------------------------ light pen
     def set_pen(self, position) -> None:
         """A board without a pen circuit sees nothing; the position is only remembered."""

@@ -68,6 +68,15 @@ class PlasmaBoard(BoardBase):
         p.advance_to(nxt)
         return nxt - t0
 
+    @property
+    def settled(self) -> bool:
+        """The address drivers have written every cell they were given."""
+        return self.crt.time_ns >= self.crt.busy_until_ns
+
+    def settle(self, limit_ns: int) -> bool:
+        self.run_until(max(self.time_ns, min(int(limit_ns), self.crt.busy_until_ns)))
+        return self.settled
+
     @contextmanager
     def at_sync(self):
         """A plasma panel has no refresh: wait only while its address drivers are pulsing."""

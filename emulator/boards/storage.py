@@ -42,6 +42,17 @@ class StorageTubeBoard(VectorBoard):
         self.firmware.finish_drawing(max(p.time_ns, p.busy_until_ns) + 60 * p.timing.refresh_period_ns)
         yield self.display_file
 
+    @property
+    def settled(self) -> bool:
+        """Nothing queued, no erase running or waiting, the display processor done drawing."""
+        return self.firmware.idle
+
+    def settle(self, limit_ns: int) -> bool:
+        self.firmware.run_to_idle(int(limit_ns))
+        if not self.firmware.idle and self.time_ns < limit_ns:
+            self.run_until(int(limit_ns))           # still erasing or drawing at the limit
+        return self.firmware.idle
+
     def counters(self) -> dict[str, int]:
         fw = self.firmware
         return super().counters() | {"erases": fw.erases, "redraws": fw.redraws, "draws": fw.draws}

@@ -158,3 +158,18 @@ def test_loading_another_program_erases_only_the_cells_it_does_not_share():
     lit = m.crt.cells()
     assert not lit[61, 51:450].any() and lit[461, 50:451].all()
     assert m.crt.cells_erased == 399                                    # the top edge but its two corners
+
+
+def test_the_panel_is_settled_when_its_drivers_have_written_every_cell():
+    """``Board.settled`` / ``settle``: 512 write pulses of 20 us are 10.24 ms of work; a limit
+    short of that leaves the panel unsettled at the limit, and settling runs exactly to the
+    last pulse's end, not past it."""
+    m = Machine(device="plasma")
+    assert m.settled
+    with m.at_sync() as store:
+        t0 = m.time_ns
+        _segment(store, 1, [[0, 512], [1023, 512]])
+    assert not m.settled
+    assert not m.settle(t0 + 5_000 * US) and m.time_ns == t0 + 5_000 * US
+    assert m.settle(t0 + 1_000_000 * US) and m.time_ns == t0 + 512 * WRITE_NS
+    assert m.crt.cells()[255].all()

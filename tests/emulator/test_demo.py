@@ -4,10 +4,11 @@ Each device of ``emulator.registry`` runs the built-in demo headless, small
 (128 x 128 vector tubes; a 160 x 120 raster at 60 Hz, which the shadow mask
 renders at 320 x 240), for 60 refresh periods: one second of simulated time, so
 the storage tube's 0.5 s erase flash (segment 3 is deleted at frame 20) is over
-and the picture redrawn.  The spinner stays still: rebuilding it deletes a
-segment, and a storage tube erases its whole face for every delete, so with the
-demo's 4-frame spin it would never show a stored picture (its beam samples during
-an erase are lost), only the flash and the background.  The screen must equal ``tests/golden/demo_<device>.png``
+and the picture redrawn.  The demo is paced to the board (``emulator.demo``): the
+laser-scan display takes 104 refresh periods to draw the first picture, so in its
+60 frames segment 3 is never deleted, and its golden picture still shows it.  The spinner stays still here, so that every device's golden
+picture is the same scene (the tests at the end run the demo as a user does, spinner
+and all, paced to the board).  The screen must equal ``tests/golden/demo_<device>.png``
 within the tolerance of ``tests.golden.assert_matches_golden``.  A newly
 registered device has no golden image yet: its test fails and says how to make
 one.  The images change only when asked::
@@ -19,7 +20,7 @@ import pytest
 
 from devices.raster_scan import RasterTiming
 from emulator import registry
-from emulator.demo import FIGURE, run_demo, setup, step
+from emulator.demo import FIGURE, SCENES, run_demo, setup, step
 from emulator.machine import Machine
 from tests.golden import GOLDEN_DIR, assert_matches_golden
 
@@ -75,3 +76,66 @@ def test_the_golden_images_are_small_and_every_one_has_a_device():
     for path in GOLDEN_DIR.glob("*.png"):
         assert path.stem in names, f"{path.name} belongs to no registered device"
         assert path.stat().st_size < 8_000, f"{path.name} is {path.stat().st_size} bytes"
+
+
+# ---------------------------------------------------------------- the demo paced to the board
+
+
+
+def _changes_per_frame(m: Machine, frames: int) -> tuple[list[int], int]:
+    """Run the demo's paced steps; the frames at which the display file changed, and how many of
+    the frames showed a settled picture."""
+    setup_, step_ = SCENES["segments"]
+    setup_(m)
+    changed, settled = [], 0
+    events = []
+    m.display_file.listeners.append(lambda event, **d: events.append(event))
+    for frame in range(1, frames + 1):
+        m.run_frames(1)
+        before = len(events)
+        step_(m, frame, frames)
+        if len(events) > before:
+            changed.append(frame)
+        settled += m.board.settled
+    return changed, settled
+
+
+def test_on_a_refreshed_tube_the_paced_demo_changes_on_its_own_schedule():
+    """A refreshed board shows a change at its next refresh, so the pacing never holds the demo
+    back: the spinner is rebuilt every 4th refresh and segment 3 goes at frame 40 of 120."""
+    changed, settled = _changes_per_frame(small_machine("random-scan"), 120)
+    assert changed == list(range(4, 121, 4))
+    assert settled == 120
+
+
+def test_on_a_storage_tube_the_paced_demo_lets_each_picture_stand():
+    """A storage tube erases its face (0.5 s) and redraws for every spinner step.  Paced, the demo
+    sends the next step only when the picture has been shown and has stood as long as that took:
+    about one change a second, the picture standing for a large share of the run -- not the
+    flash from the first change to the last, which the unpaced 4-frame spin gives."""
+    m = small_machine("dvst")
+    changed, settled = _changes_per_frame(m, 240)
+    assert 2 <= len(changed) <= 6, changed
+    assert all(b - a >= 40 for a, b in zip(changed, changed[1:])), changed
+    assert settled >= 70, settled                      # of 240 frames
+    raw = small_machine("dvst")
+    setup(raw)
+    raw_settled = 0
+    for frame in range(1, 241):
+        raw.run_frames(1)
+        step(raw, frame, 240)
+        raw_settled += raw.board.settled
+    assert raw_settled < 10                            # unpaced: erasing all the time
+
+
+@pytest.mark.parametrize("device", ["dvst", "laser-scan", "plasma"])
+def test_the_demo_command_shows_the_picture_on_a_board_without_refresh(device, tmp_path):
+    """``demo --headless`` on a board that keeps its picture without refresh writes the picture
+    once the board has shown the last change (settled), not a frame of an erase: the title, the
+    cube and the star are on the screen, the face is not one colour."""
+    m = run_demo(small_machine(device), frames=120)
+    assert m.settle(m.time_ns + 5_000_000_000)
+    img = m.screen
+    assert len(np.unique(img.reshape(-1, 3), axis=0)) > 1
+    lit = (img.astype(int).sum(axis=2) > img.astype(int).sum(axis=2).min() + 30)
+    assert lit.mean() > 0.005
