@@ -2,13 +2,19 @@
 
 ``run()`` returns (wall time, ``time.perf_counter``; SDL's dummy video driver):
 
-* ``window_fps_2k``: window frames per wall second (events, advance 1/60 s of
-  simulated time at x1, draw the 1024 x 1024 P31 tube scaled into a 1280 x 800
-  window, all three panels on, flip) with a display file of 2,000 vectors:
-  random walks of LINE_REL vectors of mean length 100 screen units.
+* ``window_fps_2k``: window frames per wall second (events, advance simulated time at
+  x1, draw the 1024 x 1024 P31 tube scaled into a 1280 x 800 window, all three panels
+  on, flip) with a display file of 2,000 vectors: random walks of LINE_REL vectors of
+  mean length 100 screen units.  Each frame advances 1/60 s and a 40th of the display
+  processor's refresh period (``FRAME_WALL_S``), so the 80 frames measured meet the
+  refresh at 40 phases evenly spread, twice over, as a window paced by the wall clock
+  meets it at every phase (what a frame's advance costs depends on where in the
+  refresh it ends: about 1.3 ms in step with it, 2 to 6 ms out of step).  The five
+  frames before (warm-up) advance 1/60 s each whatever the wall clock says, so the
+  phases are the same in every run, headless or on Xvfb.
 * ``tube_image_ms_2k``: of one frame, the milliseconds spent in ``Machine.screen``
   (``CRT.image``: the eye-integrated, tone-mapped tube image).
-* ``advance_ms_2k``: milliseconds per frame running the machine 1/60 s.
+* ``advance_ms_2k``: milliseconds per frame running the machine (``Machine.run_until``).
 * ``draw_other_ms_2k``: the rest of a frame (scaling, blitting, panels, flip).
 * ``frame_cpu_ms_2k``: processor time of one frame, all threads (``time.process_time``).
 * ``window_fps_2k_x11``: the same frames *presented* on a real X server (Xvfb at 1400 x 900,
@@ -33,7 +39,15 @@ os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
 VECTORS = 2000
 MEAN_LENGTH_UNITS = 100
 WALKS = 20
-FRAMES = 40
+FRAMES = 80
+PHASES = 40                   # frames per sweep of the refresh's phase (FRAMES: two sweeps)
+
+
+def frame_wall_s(machine) -> float:
+    """The wall time each measured frame stands for: 1/60 s and a ``PHASES``-th of the
+    machine's refresh period, so that successive frames end at phases of the refresh
+    spread evenly over it (a fixed 1/60 s would end every frame at nearly the same one)."""
+    return 1.0 / 60.0 + machine.refresh_period_ns / PHASES / 1e9
 
 
 def random_walk_words(vectors: int = VECTORS, mean_length_units: float = MEAN_LENGTH_UNITS,
@@ -87,14 +101,15 @@ def measure(headless: bool = True, size=(1280, 800), tube_at_shown_size: bool = 
         return wrapper
 
     try:
-        win.run(frames=5)                       # warm up: frame trace recorded, fonts cached
+        win.run(frames=5, wall_dt_s=1.0 / 60.0)  # warm up (frame trace recorded, fonts cached), not wall-paced
+        step = frame_wall_s(m)
         m.crt.image = timed(m.crt.image, "image")
         m.run_until = timed(m.run_until, "advance")
         ahead0 = win.ahead_cpu_s
         cpu0 = time.process_time()
         t0 = time.perf_counter()
         for _ in range(FRAMES):
-            win.frame(1.0 / 60.0)
+            win.frame(step)
         wall = time.perf_counter() - t0
         cpu = time.process_time() - cpu0
         frame_ms = wall / FRAMES * 1e3
