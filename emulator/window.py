@@ -110,6 +110,7 @@ WARN = (255, 170, 80)
 
 
 FRAME_BUDGET_S = 1 / 60          # above this a frame drops the tube's smooth scaling
+FRAMEBUFFER_HINT = "SDL_FRAMEBUFFER_ACCELERATION"     # SDL: how the window's surface is presented
 
 def display_available() -> bool:
     """Whether a real display exists for a window.
@@ -270,6 +271,13 @@ class Window:
             if pygame.display.get_init() and pygame.display.get_driver() != "dummy":
                 pygame.display.quit()
             os.environ["SDL_VIDEODRIVER"] = "dummy"
+        elif sys.platform not in ("win32", "darwin"):
+            # the window's surface goes to the X server as it is (MIT-SHM), not through a
+            # streaming texture of a 3-D renderer: SDL's best guess here picks the renderer,
+            # which is software (llvmpipe) on a display without a GPU and costs more processor
+            # time than the tube does; the pixels shown are the same.  Set the variable to
+            # choose otherwise (SDL_HINT_FRAMEBUFFER_ACCELERATION).
+            os.environ.setdefault(FRAMEBUFFER_HINT, "0")
         pygame.display.init()
         pygame.font.init()
         self._windowed_size = tuple(int(s) for s in size)
