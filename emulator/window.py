@@ -29,10 +29,15 @@ A frame presents only what changed since the last one (the tiles of a tube image
 whose pixels differ from those shown, the panel lines whose text changed, the status
 line).  A tube shown smaller than its own pixels is rendered at the size it is shown
 (``Machine.image(size)``: its light averaged over each shown pixel before the tone
-curve), not rendered whole and then scaled.  A window on a display (``present_ahead``; not a headless one) computes the
-next frame's advance, tube image and scaling in a thread while the X server takes
-this one: between frames its machines are a frame ahead of the picture, and a key
-that changes how time runs (pause, speed) acts one frame later than headless.
+curve), not rendered whole and then scaled.  A frame is read from the machines first
+(tube images, panel and status text, overlays: ``Window._compose``) and then painted
+from what was read (``Window._paint``).  A window on a display (``present_ahead``; not a
+headless one) computes the next frame's advance, tube image and scaling in a thread
+while it paints and presents this one: between frames its machines are a frame ahead
+of the picture, and a key that changes how time runs (pause, speed) acts one frame
+later than headless; what a frame shows is the same either way.  On X11 the window's
+surface goes to the X server as it is, not through SDL's 3-D renderer (unless
+``SDL_FRAMEBUFFER_ACCELERATION`` says otherwise).
 
 Keys (they act on the focused workstation; ``KEY_HELP`` is the table the
 help overlay shows)::
@@ -145,19 +150,24 @@ def changed_boxes(new: np.ndarray, old: np.ndarray, tile: int = 32, most: int = 
     tiles; [] when they are the same, one box round everything when more than ``most``."""
     h, w = new.shape[:2]
     rb, cb = -(-h // tile), -(-w // tile)
-    if w % tile == 0 and (tile * 3) % 8 == 0 and new.flags.c_contiguous and old.flags.c_contiguous:
-        # eight bytes compared at once; a tile's row is a whole number of words
-        a, b = new.reshape(h, -1).view(np.uint64), old.reshape(h, -1).view(np.uint64)
-        d = np.not_equal(a, b).view(np.uint8)
-        cell = d.reshape(h, cb, tile * 3 // 8).max(axis=2)
-    else:
-        d = np.not_equal(new, old).view(np.uint8).reshape(h, w * 3)
-        if w % tile:
-            d = np.concatenate((d, np.zeros((h, (cb * tile - w) * 3), np.uint8)), axis=1)
-        cell = d.reshape(h, cb, tile * 3).max(axis=2)
-    if h % tile:
-        cell = np.concatenate((cell, np.zeros((rb * tile - h, cb), np.uint8)))
-    hit = cell.reshape(rb, tile, cb).max(axis=1).astype(bool)
+    whole_rows, whole_cols = h // tile, w // tile
+    row_bytes = w * new.shape[2]
+    ne = np.not_equal(new.reshape(h, row_bytes), old.reshape(h, row_bytes))
+    # first the rows of each row of tiles together (an OR along the outer axis: whole rows at
+    # a time), then the bytes of each tile's columns
+    rows = np.empty((rb, row_bytes), dtype=bool)
+    if whole_rows:
+        np.logical_or.reduce(ne[:whole_rows * tile].reshape(whole_rows, tile, row_bytes), axis=1,
+                             out=rows[:whole_rows])
+    if whole_rows < rb:
+        np.logical_or.reduce(ne[whole_rows * tile:], axis=0, out=rows[-1])
+    hit = np.empty((rb, cb), dtype=bool)
+    split = whole_cols * tile * new.shape[2]
+    if whole_cols:
+        np.logical_or.reduce(rows[:, :split].reshape(rb, whole_cols, split // whole_cols), axis=2,
+                             out=hit[:, :whole_cols])
+    if whole_cols < cb:
+        np.logical_or.reduce(rows[:, split:], axis=1, out=hit[:, -1])
     if not hit.any():
         return []
     boxes = []
@@ -174,17 +184,50 @@ def changed_boxes(new: np.ndarray, old: np.ndarray, tile: int = 32, most: int = 
     return boxes
 
 
+class _Tube:
+    """One tube of a composed frame: where it goes, its image (and the image scaled to the
+    rectangle, when that was made ahead), and what is drawn over it, as of that frame."""
+
+    def __init__(self, index: int, rect: pygame.Rect, image: np.ndarray, smooth: bool, scaled=None):
+        self.index, self.rect, self.image, self.smooth, self.scaled = index, rect, image, smooth, scaled
+        self.ask = None                 # the size its picture was asked at (None: whole)
+        self.labelled = self.focused = self.overlays = False
+        self.name = ""
+        self.beam = None                # (x, y, on) in slow motion
+        self.pen = None
+        self.pen_pressed = False
+        self.echo: list = []
+        self.recording = False
+        self.boxes = None               # where it differs from the image shown (None: drawn whole)
+
+
+class _Frame:
+    """What one window frame shows (``Window._compose``), read from the views and machines
+    at one instant; ``Window._paint`` draws it from this alone."""
+
+    def __init__(self):
+        self.full = False
+        self.tube_area = self.panel = self.status = None
+        self.tabs: list | None = None   # (name, focused) of each workstation, in tabs
+        self.tubes: list[_Tube] = []
+        self.panel_lines: dict | None = None
+        self.status_text = ""
+        self.help = False
+
+
 class _Ahead:
     """The next frame's simulated time (and the tube images it shows) computed in a thread while
-    the window presents this one: the X server takes its time to show a frame, and pygame lets
-    go of the interpreter meanwhile.  ``result`` waits for it: nothing else runs the machines
-    concurrently, but between frames they are one frame ahead of the picture, and the next
-    frame's keys act on the frame after it (one frame later than a window that does not
-    present ahead; a headless window does not)."""
+    the window draws and presents this one (from what ``Window._compose`` read before the thread
+    started: the thread changes the machines, not that).  pygame lets go of the interpreter
+    while the X server takes a frame, numpy while it works on whole images.  ``result`` waits
+    for it: nothing else runs the machines concurrently, but between frames they are one frame
+    ahead of the picture, and the next frame's keys act on the frame after it (one frame later
+    than a window that does not present ahead; a headless window does not)."""
 
-    def __init__(self, window: "Window", wall_dt_s: float):
+    def __init__(self, window: "Window", wall_dt_s: float, targets: list):
         self._window = window
         self._wall_dt_s = wall_dt_s
+        self._targets = targets
         self._done = None
         self._error = None
         self._thread = threading.Thread(target=self._run, name="afterglow-frame-ahead", daemon=True)
@@ -195,12 +238,15 @@ class _Ahead:
         try:
             w = self._window
             self._done = w.advance(self._wall_dt_s)
-            for i in w.shown_views():
-                w._prepare_tube(i)
+            for target in self._targets:
+                w._prepare_tube(*target)
         except BaseException as e:        # handed to the window's thread by result()
             self._error = e
         finally:
             self._window.ahead_cpu_s += time.thread_time() - cpu
+
+    def wait(self) -> None:
+        self._thread.join()
 
     def result(self) -> list[int]:
         self._thread.join()
@@ -478,14 +524,20 @@ class Window:
             done = self.advance(wall_dt_s)
         for v in self.views:
             v.note_wall(now)
-        changed = self.draw()
+        shown = self._compose()
         worker = None
         if self.present_ahead and self.running:
-            worker = _Ahead(self, wall_dt_s)
-        if changed is None:
-            pygame.display.flip()
-        else:
-            pygame.display.update(changed)
+            worker = _Ahead(self, wall_dt_s, self._ahead_targets(shown))
+        try:
+            changed = self._paint(shown)
+            if changed is None:
+                pygame.display.flip()
+            else:
+                pygame.display.update(changed)
+        except BaseException:
+            if worker is not None:
+                worker.wait()            # the machines are left to no thread but this one
+            raise
         if worker is not None:
             self._ahead = worker.result()
         spent = time.perf_counter() - now
@@ -561,43 +613,42 @@ class Window:
         The whole window is redrawn when its layout changes (or help is up); otherwise only
         what changed since the last frame: the tiles of a tube image whose pixels differ from
         those shown, the panel lines whose text changed, the status line when it changed.
+        Drawing is in two steps: ``_compose`` reads what the frame shows from the views and
+        their machines (tube images, panel and status text, overlays), ``_paint`` puts it on
+        the window from that alone; between the two a window on a display starts computing
+        the next frame (``frame``).
         """
-        surf = self.surface
-        tube_area, panel, status = self.layout_rects()
-        layout = (surf.get_size(), self.layout, self.focus, self._panels_on(), self.show_help, len(self.views))
-        full = layout != getattr(self, "_last_layout", None) or self.show_help
-        self._last_layout = layout
-        if full:
-            surf.fill(BG)
-            self._shown = {}             # nothing drawn before is known to be on the window now
-        changed = self._draw_tubes(tube_area, full)
-        if self._panels_on():
-            changed += self._draw_panels(panel)
-        changed += self._draw_status(status)
-        if self.show_help:
-            self._draw_help()
-        if full:
-            return None
-        return changed
+        return self._paint(self._compose())
 
     def shown_views(self) -> list[int]:
         """The views whose tubes the window shows (all of them tiled; the focused one in tabs)."""
         return [self.focus] if self.layout == "tabs" or len(self.views) == 1 else list(range(len(self.views)))
 
-    def _draw_tubes(self, area: pygame.Rect, full: bool = True) -> list:
-        """Draw each shown tube; returns the rectangles of the window that changed."""
+    def _compose(self) -> "_Frame":
+        """What this frame shows, read from the views and machines now: after this nothing of
+        the frame is read from them (``_paint`` draws it while the next frame may be computed)."""
+        surf = self.surface
+        f = _Frame()
+        f.tube_area, f.panel, f.status = self.layout_rects()
+        layout = (surf.get_size(), self.layout, self.focus, self._panels_on(), self.show_help, len(self.views))
+        f.full = layout != getattr(self, "_last_layout", None) or self.show_help
+        self._last_layout = layout
+        if f.full:
+            self._shown = {}             # nothing drawn before is known to be on the window now
+        self._compose_tubes(f)
+        f.panel_lines = self._panel_lines(f.panel) if self._panels_on() else None
+        f.status_text = self._status_text()
+        f.help = self.show_help
+        return f
+
+    def _compose_tubes(self, f: "_Frame") -> None:
+        """The shown tubes of frame ``f``: where each goes, its image, its overlays."""
         self._tiles = []
-        changed = []
+        area = f.tube_area
         if self.layout == "tabs" or len(self.views) == 1:
             shown = [self.focus]
             if len(self.views) > 1:
-                x = area.x + 4
-                for i, v in enumerate(self.views):
-                    t = self._text(f" {v.name} ", ACCENT if i == self.focus else DIM)
-                    if i == self.focus:
-                        pygame.draw.rect(self.surface, PANEL_BG, (x, area.y, t.get_width(), self.line_h))
-                    self.surface.blit(t, (x, area.y))
-                    x += t.get_width() + 6
+                f.tabs = [(v.name, i == self.focus) for i, v in enumerate(self.views)]
                 area = pygame.Rect(area.x, area.y + self.line_h + 2, area.w, area.h - self.line_h - 2)
             cells = [area]
         else:
@@ -607,28 +658,83 @@ class Window:
             cw, ch = area.w // cols, area.h // rows
             cells = [pygame.Rect(area.x + (k % cols) * cw, area.y + (k // cols) * ch, cw, ch)
                      for k in range(len(shown))]
+        smooth = self.smooth_scaling and not self.over_budget
         for i, cell in zip(shown, cells):
             v = self.views[i]
             nw, nh = v.native_size
             scale = min((cell.w - 8) / nw, (cell.h - 8) / nh)
             tw, th = max(1, int(nw * scale)), max(1, int(nh * scale))
             rect = pygame.Rect(cell.x + (cell.w - tw) // 2, cell.y + (cell.h - th) // 2, tw, th)
-            img = v.screen(self._shown_size(v, (tw, th)))
-            ih, iw = img.shape[:2]
-            smooth = self.smooth_scaling and not self.over_budget
-            overlays = len(self.views) > 1 or self._has_overlays(v)
-            key = ("tube", i)
-            last = self._shown.get(key)
+            ask = self._shown_size(v, (tw, th))
+            img = v.screen(ask)
             self._tiles.append((i, rect))
             ready = self._prepared.pop(i, None)
-            if ready is not None and not (ready[0] is img and ready[5] == v.screen_key
+            if ready is not None and not (ready[0] is img and ready[4] == v.screen_key
                                           and ready[1] == (tw, th) and ready[2] == smooth):
                 ready = None
-            if (last is not None and not overlays and not last["overlays"] and last["rect"] == rect
-                    and last["smooth"] == smooth and last["image"].shape == img.shape):
-                boxes = changed_boxes(img, last["image"]) if ready is None else ready[4]
+            t = _Tube(i, rect, img, smooth, None if ready is None else ready[3])
+            t.ask = ask
+            t.labelled = len(self.views) > 1
+            t.name, t.focused = v.name, i == self.focus
+            t.overlays = t.labelled or self._has_overlays(v)
+            if v.slow_motion:
+                t.beam = v.machine.beam
+            t.pen, t.pen_pressed = v.pen, v.pen_pressed
+            t.echo = list(v.echo()["lines"])               # prompt and echo, not in the display file
+            t.recording = v.recording
+            f.tubes.append(t)
+        self._prepared.clear()                             # (the views not shown now)
+
+    def _paint(self, f: "_Frame") -> list | None:
+        """Put frame ``f`` (``_compose``) on the window; returns the rectangles that changed
+        (None: all of it).  It reads nothing from the views or machines."""
+        self._find_changes(f)
+        if f.full:
+            self.surface.fill(BG)
+        changed = self._draw_tubes(f)
+        if f.panel_lines is not None:
+            changed += self._draw_panels(f.panel, f.panel_lines)
+        changed += self._draw_status(f.status, f.status_text)
+        if f.help:
+            self._draw_help()
+        if f.full:
+            return None
+        return changed
+
+    def _find_changes(self, f: "_Frame") -> None:
+        """For each tube of frame ``f`` shown as it was last (same place, scaling, no overlays
+        then or now): the boxes where its image differs from the one shown (``_Tube.boxes``)."""
+        for t in f.tubes:
+            last = self._shown.get(("tube", t.index))
+            img = t.image
+            if (last is not None and not t.overlays and not last["overlays"] and last["rect"] == t.rect
+                    and last["smooth"] == t.smooth and last["image"].shape == img.shape):
+                t.boxes = [] if last["image"] is img else changed_boxes(img, last["image"])
+            else:
+                t.boxes = None
+
+    def _draw_tubes(self, f: "_Frame") -> list:
+        """Draw each shown tube of frame ``f``; returns the rectangles of the window that changed."""
+        changed = []
+        full, area = f.full, f.tube_area
+        if f.tabs:
+            x = area.x + 4
+            for name, focused in f.tabs:
+                t = self._text(f" {name} ", ACCENT if focused else DIM)
+                if focused:
+                    pygame.draw.rect(self.surface, PANEL_BG, (x, area.y, t.get_width(), self.line_h))
+                self.surface.blit(t, (x, area.y))
+                x += t.get_width() + 6
+        for t in f.tubes:
+            i, rect, img, smooth = t.index, t.rect, t.image, t.smooth
+            tw, th = rect.size
+            ih, iw = img.shape[:2]
+            key = ("tube", i)
+            last = self._shown.get(key)
+            if t.boxes is not None:
+                boxes = t.boxes
                 if boxes:
-                    scaled = self._scaled(img, (tw, th), smooth) if ready is None else ready[3]
+                    scaled = self._scaled(img, (tw, th), smooth) if t.scaled is None else t.scaled
                     for x0, y0, x1, y1 in boxes:
                         part = pygame.Rect(math.floor(x0 * tw / iw) - 2, math.floor(y0 * th / ih) - 2, 0, 0)
                         part.width = math.ceil(x1 * tw / iw) + 2 - part.x
@@ -636,7 +742,7 @@ class Window:
                         part = part.clip(pygame.Rect(0, 0, tw, th))
                         self.surface.blit(scaled, (rect.x + part.x, rect.y + part.y), area=part)
                         changed.append(part.move(rect.x, rect.y))
-                    np.copyto(last["image"], img)
+                last["image"] = img          # (a view's image is a new array at each instant)
                 continue
             # the whole tube: its margin (where overlays and labels were) cleared first
             spot = rect.inflate(24, 24).clip(area)
@@ -644,27 +750,27 @@ class Window:
                 self.surface.fill(BG, spot)
                 if last is not None:
                     changed.append(last["rect"].inflate(24, 24).clip(area))
-            whole = None if ready is None else ready[3]
-            self.surface.blit(self._scaled(img, (tw, th), smooth) if whole is None else whole, rect.topleft)
-            if len(self.views) > 1:
-                pygame.draw.rect(self.surface, FOCUS if i == self.focus else PANEL_BG, rect.inflate(4, 4), 1)
-                self.surface.blit(self._text(v.name, FOCUS if i == self.focus else DIM), (rect.x + 4, rect.y + 2))
-            self._draw_overlays(i, v, rect)
+            self.surface.blit(self._scaled(img, (tw, th), smooth) if t.scaled is None else t.scaled, rect.topleft)
+            if t.labelled:
+                pygame.draw.rect(self.surface, FOCUS if t.focused else PANEL_BG, rect.inflate(4, 4), 1)
+                self.surface.blit(self._text(t.name, FOCUS if t.focused else DIM), (rect.x + 4, rect.y + 2))
+            self._draw_overlays(t)
             changed.append(spot)
-            self._shown[key] = {"rect": rect, "overlays": overlays, "smooth": smooth, "image": img.copy()}
+            self._shown[key] = {"rect": rect, "overlays": t.overlays, "smooth": smooth, "image": img}
         return changed
 
-    def _prepare_tube(self, i: int) -> None:
-        """Ahead of drawing (``_Ahead``): view i's tube image, scaled to the size it was shown at
-        last, and the boxes where it differs from what is shown."""
-        last = self._shown.get(("tube", i))
-        if last is None:
-            return
-        rect, smooth = last["rect"], last["smooth"]
-        img = self.views[i].screen(self._shown_size(self.views[i], rect.size))
-        boxes = changed_boxes(img, last["image"]) if last["image"].shape == img.shape else None
-        scaled = self._scaled(img, rect.size, smooth) if boxes is None or boxes else None
-        self._prepared[i] = (img, rect.size, smooth, scaled, boxes, self.views[i].screen_key)
+    def _ahead_targets(self, f: "_Frame") -> list:
+        """What the next frame's tubes are prepared for (``_Ahead``): per tube of frame ``f``,
+        (view, size asked of its picture, size shown, smooth scaling)."""
+        return [(t.index, t.ask, t.rect.size, t.smooth) for t in f.tubes]
+
+    def _prepare_tube(self, i: int, ask, size, smooth: bool) -> None:
+        """Ahead of drawing (``_Ahead``): view i's tube image asked at ``ask`` and, when it is
+        not shown at its own size, scaled to ``size`` (the size it was shown at last)."""
+        v = self.views[i]
+        img = v.screen(ask)
+        scaled = self._scaled(img, size, smooth) if img.shape[1::-1] != tuple(size) else None
+        self._prepared[i] = (img, tuple(size), smooth, scaled, v.screen_key)
 
     def _shown_size(self, v: View, size):
         """The size to ask the tube's picture at, shown at ``size``: that size when it is smaller
@@ -679,7 +785,7 @@ class Window:
         """The tube image as a surface of ``size`` (the image itself when no scaling is needed)."""
         ih, iw = img.shape[:2]
         src = pygame.image.frombuffer(img, (iw, ih), "RGB")
-        if size == (iw, ih):
+        if tuple(size) == (iw, ih):
             return src
         return (pygame.transform.smoothscale if smooth else pygame.transform.scale)(src, size)
 
@@ -688,18 +794,18 @@ class Window:
         redrawn whole each frame: what an overlay covered last frame must come back)."""
         return bool(v.slow_motion or v.pen is not None or v.recording)
 
-    def _draw_overlays(self, i: int, v: View, rect: pygame.Rect) -> None:
-        surf = self.surface
-        if v.slow_motion:
-            bx, by, on = v.machine.beam
+    def _draw_overlays(self, t: "_Tube") -> None:
+        surf, i, rect = self.surface, t.index, t.rect
+        if t.beam is not None:
+            bx, by, on = t.beam
             px, py = self.units_to_pixel(i, bx, by)
             colour = (255, 255, 255) if on else (255, 90, 90)
             pygame.draw.circle(surf, colour, (px, py), 5, 1)
             pygame.draw.line(surf, colour, (px - 8, py), (px - 6, py))
             pygame.draw.line(surf, colour, (px + 6, py), (px + 8, py))
-        if v.pen is not None:
-            px, py = self.units_to_pixel(i, *v.pen)
-            colour = (255, 230, 120) if v.pen_pressed else (220, 220, 255)
+        if t.pen is not None:
+            px, py = self.units_to_pixel(i, *t.pen)
+            colour = (255, 230, 120) if t.pen_pressed else (220, 220, 255)
             surf.set_clip(rect)
             pygame.draw.line(surf, colour, (px - 12, py), (px - 3, py))
             pygame.draw.line(surf, colour, (px + 3, py), (px + 12, py))
@@ -707,17 +813,17 @@ class Window:
             pygame.draw.line(surf, colour, (px, py + 3), (px, py + 12))
             surf.set_clip(None)
         surf.set_clip(rect)
-        for (x0, y0), (x1, y1) in v.echo()["lines"]:       # prompt and echo, not in the display file
+        for (x0, y0), (x1, y1) in t.echo:
             pygame.draw.line(surf, ECHO_COLOUR, self.units_to_pixel(i, x0, y0), self.units_to_pixel(i, x1, y1))
         surf.set_clip(None)
-        if v.recording:
+        if t.recording:
             pygame.draw.circle(surf, (230, 40, 40), (rect.right - 12, rect.y + 12), 6)
 
-    def _draw_panels(self, panel: pygame.Rect) -> list:
-        """Draw the panel column; returns the rectangles that changed (only the lines whose
-        text or highlight changed since the last frame, unless the panel moved)."""
+    def _draw_panels(self, panel: pygame.Rect, lines: dict) -> list:
+        """Draw the panel column's ``lines`` (``_panel_lines``); returns the rectangles that
+        changed (only the lines whose text or highlight changed since the last frame, unless
+        the panel moved)."""
         surf = self.surface
-        lines = self._panel_lines(panel)
         last = self._shown.get("panel")
         lh = self.line_h
         surf.set_clip(panel)
@@ -730,6 +836,8 @@ class Window:
                 return [panel]
             old = last[1]
             changed = []
+            if old == lines:
+                return changed
             for y in sorted(set(old) | set(lines)):
                 line = lines.get(y)
                 if old.get(y) == line:
@@ -816,7 +924,7 @@ class Window:
         pen = "-" if v.pen is None else f"{v.pen[0]:.0f}, {v.pen[1]:.0f}{' (pressed)' if v.pen_pressed else ''}"
         yield (f"light pen {pen}", FG)
 
-    def _draw_status(self, rect: pygame.Rect) -> list:
+    def _status_text(self) -> str:
         v = self.view
         m = v.machine
         measured = v.measured_speed()
@@ -829,7 +937,9 @@ class Window:
         if echo_status(v):
             parts.append(echo_status(v))                    # the string device's echo
         parts.append("H: help")
-        text = "   ".join(parts)
+        return "   ".join(parts)
+
+    def _draw_status(self, rect: pygame.Rect, text: str) -> list:
         if self._shown.get("status") == (rect, text):
             return []
         self._shown["status"] = (rect, text)

@@ -1,5 +1,12 @@
 """How the window puts a frame on the display: what the user sees is the window's own pixels.
 
+A frame is drawn in two steps: ``_compose`` reads everything it shows from the views and
+their machines (tube images, panel lines, status line, overlays), ``_paint`` draws that and
+nothing else; a window on a display starts computing the next frame in a thread between the
+two (``_Ahead``), so the machines move on while the frame is painted and presented.  The
+frame shown is the same, pixel for pixel and line for line of its panels, as one drawn with
+nothing moving on.
+
 SDL presents a window's surface either as it is (on X11: MIT-SHM, the surface's pixels
 handed to the X server) or through a streaming texture of a 3-D renderer ("framebuffer
 acceleration", SDL_HINT_FRAMEBUFFER_ACCELERATION).  On a display without a GPU the
@@ -15,6 +22,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pygame
 import pytest
 
 from emulator import window as W
@@ -23,6 +31,91 @@ from emulator.png import read_png
 from tests.emulator.test_window import read_xwd
 
 REPO = Path(__file__).resolve().parents[2]
+
+
+def _demo_window(**kw):
+    """A headless window on the demo's segments (the display file changes every refresh)."""
+    m = Machine(width=512, height=512)
+    W.demo_setup(m)
+    return W.Window([m], drivers=W.demo_driver(30), headless=True, size=(900, 560), **kw)
+
+
+def _pixels(win) -> np.ndarray:
+    return pygame.surfarray.array3d(win.surface).copy()
+
+
+def test_a_frame_composed_before_the_machine_moves_on_is_painted_as_it_was(monkeypatch):
+    """Compose, advance the machine a frame (as the thread ahead does), paint: the window shows
+    exactly what ``draw`` shows with the machine left where it was, frame after frame; drawn
+    after the advance instead, it would show something else."""
+    a, b = _demo_window(), _demo_window()
+    try:
+        seen = []
+        for k in range(8):
+            shown = a._compose()
+            a.advance(1 / 60)                      # the machine moves on before the frame is painted
+            a._paint(shown)
+            b.draw()
+            assert np.array_equal(_pixels(a), _pixels(b)), k
+            assert a._shown["panel"][1] == b._shown["panel"][1]
+            assert a._shown["status"] == b._shown["status"]
+            seen.append(_pixels(b))
+            b.advance(1 / 60)
+        assert not np.array_equal(seen[-1], seen[-2])           # the frames do change
+        b.draw()                                                # b drawn after its advance ...
+        assert not np.array_equal(_pixels(b), seen[-1])         # ... is not the frame composed before
+    finally:
+        a.close()
+        b.close()
+
+
+def test_presenting_ahead_the_panels_and_status_show_their_own_frame():
+    """Frame for frame, a window that computes the next frame while it paints this one shows the
+    same panel lines and status time as one that does not, though its machine is a frame on."""
+    windows = [_demo_window(), _demo_window()]
+    windows[1].present_ahead = True
+    try:
+        for k in range(8):
+            done = [w.frame(1 / 60) for w in windows]
+            plain, ahead = windows
+            assert done[0] == done[1]
+            assert ahead.view.machine.time_ns == plain.view.machine.time_ns + done[0][0]
+            assert ahead._shown["panel"][1] == plain._shown["panel"][1], k
+            t = f"t = {plain.view.machine.time_ns / 1e9:.6f} s"
+            assert t in plain._shown["status"][1] and t in ahead._shown["status"][1]
+            status = plain.layout_rects()[2]
+            assert np.array_equal(_pixels(plain)[:, :status.y], _pixels(ahead)[:, :status.y])
+        segments = [line for y, line in plain._shown["panel"][1].items() if "SEGMENT" in str(line)]
+        assert segments                                         # the segment table is on the panel
+    finally:
+        for w in windows:
+            w.close()
+
+
+def test_an_error_while_painting_waits_for_the_thread_ahead(monkeypatch):
+    """A frame that fails while painting returns only when the thread ahead has finished (no
+    thread is left running the machine)."""
+    win = _demo_window()
+    win.present_ahead = True
+    try:
+        win.frame(1 / 60)
+        threads = []
+        real = W._Ahead
+
+        def spy(*args):
+            threads.append(real(*args))
+            return threads[-1]
+
+        def broken(frame):
+            raise RuntimeError("painting failed")
+
+        monkeypatch.setattr(W, "_Ahead", spy)
+        monkeypatch.setattr(win, "_paint", broken)
+        with pytest.raises(RuntimeError, match="painting failed"):
+            win.frame(1 / 60)
+        assert threads and not threads[0]._thread.is_alive()
+    finally:
+        win.close()
 
 
 def test_a_window_on_a_display_presents_its_surface_as_it_is_unless_told(monkeypatch):
