@@ -170,18 +170,18 @@ def changed_boxes(new: np.ndarray, old: np.ndarray, tile: int = 32, most: int = 
         np.logical_or.reduce(rows[:, split:], axis=1, out=hit[:, -1])
     if not hit.any():
         return []
-    boxes = []
-    for r in np.flatnonzero(hit.any(axis=1)).tolist():
-        cols = np.flatnonzero(hit[r])
-        breaks = np.flatnonzero(np.diff(cols) > 1)
-        starts = np.concatenate(([cols[0]], cols[breaks + 1]))
-        ends = np.concatenate((cols[breaks], [cols[-1]]))
-        for c0, c1 in zip(starts.tolist(), ends.tolist()):
-            boxes.append((c0 * tile, r * tile, min(w, (c1 + 1) * tile), min(h, (r + 1) * tile)))
-    if len(boxes) > most:
-        return [(min(b[0] for b in boxes), min(b[1] for b in boxes),
-                 max(b[2] for b in boxes), max(b[3] for b in boxes))]
-    return boxes
+    # runs of changed tiles along each row of tiles: where the row (padded with an unchanged
+    # tile each end) steps up and down; row by row, in order
+    edges = np.zeros((rb, cb + 2), dtype=np.int8)
+    edges[:, 1:-1] = hit
+    step = np.diff(edges, axis=1)
+    r0, c0 = np.nonzero(step == 1)
+    _, c1 = np.nonzero(step == -1)
+    x0, x1 = c0 * tile, np.minimum(w, c1 * tile)
+    y0, y1 = r0 * tile, np.minimum(h, (r0 + 1) * tile)
+    if len(x0) > most:
+        return [(int(x0.min()), int(y0.min()), int(x1.max()), int(y1.max()))]
+    return list(zip(x0.tolist(), y0.tolist(), x1.tolist(), y1.tolist()))
 
 
 class _Tube:
@@ -735,13 +735,15 @@ class Window:
                 boxes = t.boxes
                 if boxes:
                     scaled = self._scaled(img, (tw, th), smooth) if t.scaled is None else t.scaled
+                    whole, parts = pygame.Rect(0, 0, tw, th), []
                     for x0, y0, x1, y1 in boxes:
                         part = pygame.Rect(math.floor(x0 * tw / iw) - 2, math.floor(y0 * th / ih) - 2, 0, 0)
                         part.width = math.ceil(x1 * tw / iw) + 2 - part.x
                         part.height = math.ceil(y1 * th / ih) + 2 - part.y
-                        part = part.clip(pygame.Rect(0, 0, tw, th))
-                        self.surface.blit(scaled, (rect.x + part.x, rect.y + part.y), area=part)
+                        part = part.clip(whole)
+                        parts.append((scaled, (rect.x + part.x, rect.y + part.y), part))
                         changed.append(part.move(rect.x, rect.y))
+                    self.surface.blits(parts, doreturn=False)
                 last["image"] = img          # (a view's image is a new array at each instant)
                 continue
             # the whole tube: its margin (where overlays and labels were) cleared first
