@@ -20,8 +20,13 @@
 * ``window_fps_2k_x11``: the same frames *presented* on a real X server (Xvfb at 1400 x 900,
   the window 1400 x 900): what a user sees in the status line. ``None`` with
   ``window_x11_reason`` when no X server can be started (Debian's xvfb is not installed).
+  The window hands its surface to the X server as it is (``SDL_FRAMEBUFFER_ACCELERATION``
+  0, what ``Window`` sets unless the environment says otherwise).
 * ``worker_cpu_ms_2k_x11``: of a frame on Xvfb, the processor time of the thread that
-  computes the next frame while this one is presented (advance, tube image, changed tiles).
+  computes the next frame while this one is painted and presented (advance, tube image).
+* ``window_fps_2k_x11_renderer``: the same on Xvfb with ``SDL_FRAMEBUFFER_ACCELERATION=1``:
+  the surface presented through SDL's 3-D renderer (here Mesa's software one), what SDL
+  chooses by itself on a display without a GPU.
 * ``..._whole_scaled``: the same figures, in the same run, of a window that renders the
   tube whole (1024 x 1024) and scales it to the size shown (``tube_at_shown_size=False``,
   what the window did before it rendered the tube at the size it shows it).
@@ -128,8 +133,9 @@ def measure(headless: bool = True, size=(1280, 800), tube_at_shown_size: bool = 
         win.close()
 
 
-def _x11(tube_at_shown_size: bool = True) -> tuple[dict | None, str]:
-    """``measure`` in a child process on an Xvfb display of 1400 x 900 (window 1400 x 900)."""
+def _x11(tube_at_shown_size: bool = True, env: dict | None = None) -> tuple[dict | None, str]:
+    """``measure`` in a child process on an Xvfb display of 1400 x 900 (window 1400 x 900);
+    ``env``: variables set for it besides."""
     import json
     import shutil
     import subprocess
@@ -144,7 +150,7 @@ def _x11(tube_at_shown_size: bool = True) -> tuple[dict | None, str]:
         time.sleep(1.0)                          # let the server come up
         if xvfb.poll() is not None:
             return None, "Xvfb did not start"
-        env = dict(os.environ, DISPLAY=display, SDL_VIDEODRIVER="x11")
+        env = dict(os.environ, DISPLAY=display, SDL_VIDEODRIVER="x11", **(env or {}))
         code = ("import json; from tools.bench.window import measure; "
                 f"print(json.dumps(measure(headless=False, size=(1400, 900), tube_at_shown_size={tube_at_shown_size})))")
         out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
@@ -180,4 +186,8 @@ def run() -> dict:
     if x11_whole is not None:
         result["window_fps_2k_x11_whole_scaled"] = x11_whole["window_fps_2k"]
         result["worker_cpu_ms_2k_x11_whole_scaled"] = x11_whole["worker_cpu_ms_2k"]
+    renderer, _ = _x11(env={"SDL_FRAMEBUFFER_ACCELERATION": "1"})
+    if renderer is not None:
+        result["window_fps_2k_x11_renderer"] = renderer["window_fps_2k"]
+        result["frame_cpu_ms_2k_x11_renderer"] = renderer["frame_cpu_ms_2k"]
     return result
