@@ -317,14 +317,15 @@ class Window:
             if pygame.display.get_init() and pygame.display.get_driver() != "dummy":
                 pygame.display.quit()
             os.environ["SDL_VIDEODRIVER"] = "dummy"
-        elif sys.platform not in ("win32", "darwin"):
+        pygame.display.init()
+        if not self.headless and pygame.display.get_driver() == "x11":
             # the window's surface goes to the X server as it is (MIT-SHM), not through a
             # streaming texture of a 3-D renderer: SDL's best guess here picks the renderer,
             # which is software (llvmpipe) on a display without a GPU and costs more processor
             # time than the tube does; the pixels shown are the same.  Set the variable to
-            # choose otherwise (SDL_HINT_FRAMEBUFFER_ACCELERATION).
+            # choose otherwise (SDL_HINT_FRAMEBUFFER_ACCELERATION, read when the window opens).
+            # (Only X11: SDL's Wayland driver has no surface of its own to present.)
             os.environ.setdefault(FRAMEBUFFER_HINT, "0")
-        pygame.display.init()
         pygame.font.init()
         self._windowed_size = tuple(int(s) for s in size)
         flags = 0 if self.headless else pygame.RESIZABLE

@@ -118,20 +118,16 @@ def test_an_error_while_painting_waits_for_the_thread_ahead(monkeypatch):
         win.close()
 
 
-def test_a_window_on_a_display_presents_its_surface_as_it_is_unless_told(monkeypatch):
-    """Without SDL_FRAMEBUFFER_ACCELERATION set, a window on a display sets it to 0 (no 3-D
-    renderer between the surface and the display); a value the user set is kept, and a headless
-    window leaves it alone."""
+def test_only_a_window_on_x11_chooses_how_its_surface_is_presented(monkeypatch):
+    """SDL_FRAMEBUFFER_ACCELERATION is set (to 0) only by a window on X11 (the test under Xvfb
+    below); elsewhere, here SDL's dummy driver with and without ``headless``, it is left alone
+    (SDL's Wayland driver, for one, has no surface of its own to present without a renderer)."""
     monkeypatch.setenv(W.FRAMEBUFFER_HINT, "unset")        # (restored after the test)
     monkeypatch.delenv(W.FRAMEBUFFER_HINT)
-    W.Window([Machine(width=256, height=256)], headless=True, size=(320, 240)).close()
-    assert W.FRAMEBUFFER_HINT not in os.environ
-    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")          # "on a display" of SDL's dummy driver
-    W.Window([Machine(width=256, height=256)], size=(320, 240)).close()
-    assert os.environ[W.FRAMEBUFFER_HINT] == "0"
-    monkeypatch.setenv(W.FRAMEBUFFER_HINT, "opengl")
-    W.Window([Machine(width=256, height=256)], size=(320, 240)).close()
-    assert os.environ[W.FRAMEBUFFER_HINT] == "opengl"
+    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
+    for headless in (True, False):
+        W.Window([Machine(width=256, height=256)], headless=headless, size=(320, 240)).close()
+        assert W.FRAMEBUFFER_HINT not in os.environ
 
 
 CHILD = r"""
@@ -193,7 +189,8 @@ def _shown_on_x(number: str, tmp_path: Path, hint: str | None):
 
 def test_the_x_server_shows_the_windows_pixels_with_or_without_a_renderer(tmp_path):
     """On Xvfb the screen is the window's surface pixel for pixel, presented as it is (the
-    default the window sets) and through SDL's renderer (the variable set to 1 by the user)."""
+    variable unset: the window sets it to 0) and through SDL's renderer (set to 1 by the user:
+    the window keeps it)."""
     if not shutil.which("Xvfb"):
         pytest.skip("Xvfb is not installed (Debian: apt-get install -y xvfb)")
     if not shutil.which("xwd"):
