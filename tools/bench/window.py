@@ -3,10 +3,10 @@
 ``run()`` returns (wall time, ``time.perf_counter``; SDL's dummy video driver):
 
 * ``window_fps_2k``: window frames per wall second (events, advance simulated time at
-  x1, draw the 1024 x 1024 P31 tube scaled into a 1280 x 800 window, all three panels
-  on, flip) with a display file of 2,000 vectors: random walks of LINE_REL vectors of
-  mean length 100 screen units.  Each frame advances 1/60 s and a 40th of the display
-  processor's refresh period (``FRAME_WALL_S``), so the 80 frames measured meet the
+  x1, draw the 1024 x 1024 P31 tube shown at 769 x 769 in a 1280 x 800 window, all
+  three panels on, flip) with a display file of 2,000 vectors: random walks of LINE_REL
+  vectors of mean length 100 screen units.  Each frame advances 1/60 s and a 40th of the
+  display processor's refresh period (``frame_wall_s``), so the 80 frames measured meet the
   refresh at 40 phases evenly spread, twice over, as a window paced by the wall clock
   meets it at every phase (what a frame's advance costs depends on where in the
   refresh it ends: about 1.3 ms in step with it, 2 to 6 ms out of step).  The five
@@ -17,16 +17,19 @@
 * ``advance_ms_2k``: milliseconds per frame running the machine (``Machine.run_until``).
 * ``draw_other_ms_2k``: the rest of a frame (scaling, blitting, panels, flip).
 * ``frame_cpu_ms_2k``: processor time of one frame, all threads (``time.process_time``).
+* ``tube_shown``: the size the tube is shown at, pixels.
 * ``window_fps_2k_x11``: the same frames *presented* on a real X server (Xvfb at 1400 x 900,
   the window 1400 x 900): what a user sees in the status line. ``None`` with
   ``window_x11_reason`` when no X server can be started (Debian's xvfb is not installed).
   The window hands its surface to the X server as it is (``SDL_FRAMEBUFFER_ACCELERATION``
   0, what ``Window`` sets unless the environment says otherwise).
 * ``worker_cpu_ms_2k_x11``: of a frame on Xvfb, the processor time of the thread that
-  computes the next frame while this one is painted and presented (advance, tube image).
+  computes the next frame while this one is painted and presented (advance, tube image);
+  ``frame_cpu_ms_2k_x11``, ``tube_shown_x11``: those figures of the frames on Xvfb.
 * ``window_fps_2k_x11_renderer``: the same on Xvfb with ``SDL_FRAMEBUFFER_ACCELERATION=1``:
   the surface presented through SDL's 3-D renderer (here Mesa's software one), what SDL
-  chooses by itself on a display without a GPU.
+  chooses by itself on a display without a GPU; ``frame_cpu_ms_2k_x11_renderer`` its
+  processor time a frame (the renderer's threads are the process's).
 * ``..._whole_scaled``: the same figures, in the same run, of a window that renders the
   tube whole (1024 x 1024) and scales it to the size shown (``tube_at_shown_size=False``,
   what the window did before it rendered the tube at the size it shows it).
