@@ -513,6 +513,10 @@ class Window:
 
         ``wall_dt_s`` defaults to the wall time since the previous frame (the
         pacing of a real window); tests and headless runs pass a fixed value.
+        With ``present_ahead`` the simulated time of this frame was advanced by the
+        frame before (``_Ahead``), and the next frame's is advanced in a thread from
+        when this frame has been read from the machines (``_compose``) until it has been
+        painted and presented; the frame returns when that thread has finished.
         """
         now = time.perf_counter()
         if wall_dt_s is None:
