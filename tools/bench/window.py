@@ -2,20 +2,34 @@
 
 ``run()`` returns (wall time, ``time.perf_counter``; SDL's dummy video driver):
 
-* ``window_fps_2k``: window frames per wall second (events, advance 1/60 s of
-  simulated time at x1, draw the 1024 x 1024 P31 tube scaled into a 1280 x 800
-  window, all three panels on, flip) with a display file of 2,000 vectors:
-  random walks of LINE_REL vectors of mean length 100 screen units.
+* ``window_fps_2k``: window frames per wall second (events, advance simulated time at
+  x1, draw the 1024 x 1024 P31 tube shown at 769 x 769 in a 1280 x 800 window, all
+  three panels on, flip) with a display file of 2,000 vectors: random walks of LINE_REL
+  vectors of mean length 100 screen units.  Each frame advances 1/60 s and a 40th of the
+  display processor's refresh period (``frame_wall_s``), so the 80 frames measured meet the
+  refresh at 40 phases evenly spread, twice over, as a window paced by the wall clock
+  meets it at every phase (what a frame's advance costs depends on where in the
+  refresh it ends: about 1.3 ms in step with it, 2 to 6 ms out of step).  The five
+  frames before (warm-up) advance 1/60 s each whatever the wall clock says, so the
+  phases are the same in every run, headless or on Xvfb.
 * ``tube_image_ms_2k``: of one frame, the milliseconds spent in ``Machine.screen``
   (``CRT.image``: the eye-integrated, tone-mapped tube image).
-* ``advance_ms_2k``: milliseconds per frame running the machine 1/60 s.
+* ``advance_ms_2k``: milliseconds per frame running the machine (``Machine.run_until``).
 * ``draw_other_ms_2k``: the rest of a frame (scaling, blitting, panels, flip).
 * ``frame_cpu_ms_2k``: processor time of one frame, all threads (``time.process_time``).
+* ``tube_shown``: the size the tube is shown at, pixels.
 * ``window_fps_2k_x11``: the same frames *presented* on a real X server (Xvfb at 1400 x 900,
   the window 1400 x 900): what a user sees in the status line. ``None`` with
   ``window_x11_reason`` when no X server can be started (Debian's xvfb is not installed).
+  The window hands its surface to the X server as it is (``SDL_FRAMEBUFFER_ACCELERATION``
+  0, what ``Window`` sets unless the environment says otherwise).
 * ``worker_cpu_ms_2k_x11``: of a frame on Xvfb, the processor time of the thread that
-  computes the next frame while this one is presented (advance, tube image, changed tiles).
+  computes the next frame while this one is painted and presented (advance, tube image);
+  ``frame_cpu_ms_2k_x11``, ``tube_shown_x11``: those figures of the frames on Xvfb.
+* ``window_fps_2k_x11_renderer``: the same on Xvfb with ``SDL_FRAMEBUFFER_ACCELERATION=1``:
+  the surface presented through SDL's 3-D renderer (here Mesa's software one), what SDL
+  chooses by itself on a display without a GPU; ``frame_cpu_ms_2k_x11_renderer`` its
+  processor time a frame (the renderer's threads are the process's).
 * ``..._whole_scaled``: the same figures, in the same run, of a window that renders the
   tube whole (1024 x 1024) and scales it to the size shown (``tube_at_shown_size=False``,
   what the window did before it rendered the tube at the size it shows it).
@@ -33,7 +47,15 @@ os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
 VECTORS = 2000
 MEAN_LENGTH_UNITS = 100
 WALKS = 20
-FRAMES = 40
+FRAMES = 80
+PHASES = 40                   # frames per sweep of the refresh's phase (FRAMES: two sweeps)
+
+
+def frame_wall_s(machine) -> float:
+    """The wall time each measured frame stands for: 1/60 s and a ``PHASES``-th of the
+    machine's refresh period, so that successive frames end at phases of the refresh
+    spread evenly over it (a fixed 1/60 s would end every frame at nearly the same one)."""
+    return 1.0 / 60.0 + machine.refresh_period_ns / PHASES / 1e9
 
 
 def random_walk_words(vectors: int = VECTORS, mean_length_units: float = MEAN_LENGTH_UNITS,
@@ -87,14 +109,15 @@ def measure(headless: bool = True, size=(1280, 800), tube_at_shown_size: bool = 
         return wrapper
 
     try:
-        win.run(frames=5)                       # warm up: frame trace recorded, fonts cached
+        win.run(frames=5, wall_dt_s=1.0 / 60.0)  # warm up (frame trace recorded, fonts cached), not wall-paced
+        step = frame_wall_s(m)
         m.crt.image = timed(m.crt.image, "image")
         m.run_until = timed(m.run_until, "advance")
         ahead0 = win.ahead_cpu_s
         cpu0 = time.process_time()
         t0 = time.perf_counter()
         for _ in range(FRAMES):
-            win.frame(1.0 / 60.0)
+            win.frame(step)
         wall = time.perf_counter() - t0
         cpu = time.process_time() - cpu0
         frame_ms = wall / FRAMES * 1e3
@@ -113,8 +136,9 @@ def measure(headless: bool = True, size=(1280, 800), tube_at_shown_size: bool = 
         win.close()
 
 
-def _x11(tube_at_shown_size: bool = True) -> tuple[dict | None, str]:
-    """``measure`` in a child process on an Xvfb display of 1400 x 900 (window 1400 x 900)."""
+def _x11(tube_at_shown_size: bool = True, env: dict | None = None) -> tuple[dict | None, str]:
+    """``measure`` in a child process on an Xvfb display of 1400 x 900 (window 1400 x 900);
+    ``env``: variables set for it besides."""
     import json
     import shutil
     import subprocess
@@ -129,7 +153,7 @@ def _x11(tube_at_shown_size: bool = True) -> tuple[dict | None, str]:
         time.sleep(1.0)                          # let the server come up
         if xvfb.poll() is not None:
             return None, "Xvfb did not start"
-        env = dict(os.environ, DISPLAY=display, SDL_VIDEODRIVER="x11")
+        env = dict(os.environ, DISPLAY=display, SDL_VIDEODRIVER="x11", **(env or {}))
         code = ("import json; from tools.bench.window import measure; "
                 f"print(json.dumps(measure(headless=False, size=(1400, 900), tube_at_shown_size={tube_at_shown_size})))")
         out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
@@ -165,4 +189,8 @@ def run() -> dict:
     if x11_whole is not None:
         result["window_fps_2k_x11_whole_scaled"] = x11_whole["window_fps_2k"]
         result["worker_cpu_ms_2k_x11_whole_scaled"] = x11_whole["worker_cpu_ms_2k"]
+    renderer, _ = _x11(env={"SDL_FRAMEBUFFER_ACCELERATION": "1"})
+    if renderer is not None:
+        result["window_fps_2k_x11_renderer"] = renderer["window_fps_2k"]
+        result["frame_cpu_ms_2k_x11_renderer"] = renderer["frame_cpu_ms_2k"]
     return result
