@@ -1004,22 +1004,27 @@ class SM:
 
     def _global(self, w, ins, t, s, top, addr, writes_reg):
         c = self.config.dram
-        lines, sectors = coalesce_lists(addr, c.line_bytes, c.sector_bytes) if addr else ([], [])
-        n = len(lines)
-        self.global_requests += 1
-        self.global_transactions += n
         lat = self.config.lsu_latency
         half = lat // 2
-        done = t + lat
-        if n:
-            back = self.dram.serve(lines, sectors, t + half) + (lat - half)
-            if back > done:
-                done = back
-        self.unit_free[s][LSU] = t + max(ins.ii, n)
-        if writes_reg:
+        self.global_requests += 1
+        if writes_reg:                  # a load: its register waits for the last line's data
+            lines, sectors = coalesce_lists(addr, c.line_bytes, c.sector_bytes) if addr else ([], [])
+            n = len(lines)
+            done = t + lat
+            if n:
+                back = self.dram.serve(lines, sectors, t + half) + (lat - half)
+                if back > done:
+                    done = back
             r = ins.d.rd
             w.reg_ready[r] = done
             w.reg_unit[r] = LSU
+        else:                           # a store: nothing waits for it; served with the next (DRAM.post)
+            lb = c.line_bytes
+            n = len({a // lb for a in addr})
+            if n:
+                self.dram.post(addr, t + half)
+        self.global_transactions += n
+        self.unit_free[s][LSU] = t + max(ins.ii, n)
         top[0] += 1
 
     def _do_LDG(self, w, ins, t, s, top):
