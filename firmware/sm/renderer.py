@@ -6,21 +6,25 @@ processor over the display file into a ``RasterSink`` (transforms, calls, text p
 faults: one reader of the display file) -- whose scan conversion runs on the GPU instead of
 numpy on the controller:
 
-1. *binning* (here, on the controller, vectorised): each beam-on motion becomes a 32-byte work
-   item -- end points through the viewport in frame-buffer pixels, whether its first pixel is
-   the last vector's end (joined: written once), its colour, and its line-style pattern
-   repeated to 32 bits and turned to the phase of its first pixel (the phase runs on along
-   joined vectors of one run of equal attributes, as on the raster device), so that pixel i
-   of the vector takes bit i mod 32;
-2. the work items are written into DRAM after the two frame buffers;
-3. ``line.asm`` is launched with one thread per vector (128 per block): each thread walks its
-   vector with Bresenham's algorithm and writes its pixels with STB.  (``start_stepped`` /
+1. *binning* (here, on the controller, vectorised): each beam-on motion's pixels -- Bresenham's
+   from its first pixel written (the second when it is joined to the last vector: its first is
+   that one's end, written once) -- are clipped to the frame buffer in closed form and cut into
+   runs of at most ``RUN_PIXELS``; each run is a work item of 8 words: pixels, the first one's
+   byte address, the byte steps of the major and minor axes, the minor axis's slope and the
+   run's first remainder as 32-bit fractions, its line-style pattern turned to the run's phase
+   (the phase runs on along joined vectors of one run of equal attributes, as on the raster
+   device) and its colour (``SMRenderer.runs``);
+2. the work items are written into DRAM after the two frame buffers, each warp's fields side by
+   side (a field of 32 threads is one 128-byte line);
+3. ``line.asm`` is launched with one thread per run (128 per block): each thread steps its
+   address along the major axis, and along the minor one when its fraction wraps, and writes
+   its pixels with STB -- no clip tests, four pixels a turn.  (``start_stepped`` /
    ``step_cycle``: the same re-render with its kernel run one SM cycle at a time.)
 
 Coverage is the raster device's pixel for pixel.  Where they differ: pixels that several
 vectors of *different colours* cover take the colour of whichever thread stored last (on
-the raster device: the vector drawn last).  Within a warp the higher lane wins; across warps
-issue order decides.  Intensity is not shown (as on the raster's 8-bit indexed buffer).
+the raster device: the vector drawn last); runs are ordered by their length, not by the display
+file.  Within a warp the higher lane wins; across warps issue order decides.  Intensity is not shown (as on the raster's 8-bit indexed buffer).
 """
 from __future__ import annotations
 
@@ -36,6 +40,7 @@ from firmware.scan_convert.renderer import RasterRenderer, RenderStats
 KERNEL_DIR = Path(__file__).parent
 ITEM_WORDS = 8
 BLOCK_THREADS = 128
+RUN_PIXELS = 64         # the most pixels one thread of line.asm writes
 
 
 def load_kernel(name: str):
@@ -54,6 +59,19 @@ def _patterns():
     return out
 
 
+def fixed_point(s, m, M):
+    """Pixel ``s`` of vectors of major extent ``M`` and minor extent ``m`` (arrays): its minor offset
+    floor((2 s m + M - 1) / 2 M), and the line kernel's 32-bit fraction there and its growth per
+    pixel, K (see ``SMRenderer.runs``; K = 0 when the minor axis moves every pixel or never)."""
+    num = 2 * s * m + M - 1
+    den = np.maximum(2 * M, 1)
+    off = np.where(M > 0, num // den, 0)
+    rem = np.where(M > 0, num % den, 0)
+    frac = ((rem << 32) + den - 1) // den
+    slope = np.where((m == M) | (m == 0), 0, ((m << 32) + M - 1) // np.maximum(M, 1))
+    return off, frac, slope
+
+
 class SMRenderer(RasterRenderer):
     """Rasterise the display file on the SMs of ``gpu`` into ``fb`` (which lives in ``gpu``'s DRAM)."""
 
@@ -67,54 +85,142 @@ class SMRenderer(RasterRenderer):
         self.work_base = int(work_base)
         self.kernel = load_kernel("line")
         self.patterns = _patterns()
+        self.fb_base = 0
         self.launches = 0
         self.kernel_cycles = 0
         self.last_launch = None
         self._stepping = False              # render(): start the kernel, do not run it (start_stepped)
         self.stepped: RenderStats | None = None     # a re-render whose kernel runs cycle by cycle
 
-    def work_items(self, rows: np.ndarray) -> np.ndarray:
-        """(N, 8) uint32 work items of one pass's beam-on motions (the binning step)."""
+    def work_items(self, rows: np.ndarray, run_pixels: int = RUN_PIXELS) -> np.ndarray:
+        """The work items of one pass's beam-on motions (the binning step): (warps, 8, 32) uint32,
+        field f of a warp's 32 threads in ``[w, f]`` (``line.asm``'s layout), padded with empty
+        items to whole blocks.  See ``runs`` for what they hold."""
+        runs = self.runs(rows, run_pixels)
+        n = runs.shape[0]
+        threads = max(BLOCK_THREADS, -(-n // BLOCK_THREADS) * BLOCK_THREADS)
+        items = np.zeros((threads, ITEM_WORDS), dtype=np.int64)
+        items[:n] = runs
+        return (items & 0xFFFFFFFF).astype(np.uint32).reshape(-1, 32, ITEM_WORDS).transpose(0, 2, 1).copy()
+
+    def runs(self, rows: np.ndarray, run_pixels: int = RUN_PIXELS) -> np.ndarray:
+        """(N, 8) int64: one row per run of at most ``run_pixels`` pixels that a thread of
+        ``line.asm`` writes -- n, first pixel's byte address, major and minor byte steps, K,
+        first fraction, pattern, colour (the kernel's fields).
+
+        Every vector is Bresenham's from its first pixel written (1 when joined) to its end: pixel i
+        of a vector of major extent M and minor extent m is ``i`` along the major axis and
+        ``off(i) = floor((2 i m + M - 1) / (2 M))`` along the minor one (firmware.scan_convert's
+        closed form).  It is clipped here: both coordinates are monotonic in i, so the pixels
+        inside are one range [i0, i1] of i, found in integers from the inverse of ``off`` (off(i)
+        >= t exactly when i >= ceil((2 M t - M + 1) / (2 m)); off(i) <= t exactly when
+        i <= floor((2 M t + M) / (2 m))).  The range is cut into runs; a run from pixel s starts at
+        off(s) with the remainder r = (2 s m + M - 1) mod 2 M, and the kernel's 32-bit fraction
+        stands for r / 2 M: it starts at ceil(2^32 r / 2 M) and grows by K = ceil(2^32 m / M) a
+        pixel, the minor axis moving when it wraps.  Rounding up both keeps the fraction at or
+        above the exact value and less than (j + 1) / 2^32 above it after j steps, while the exact
+        value is at least 1 / 2 M short of the next integer: so for j < 2^31 / M (runs of
+        ``run_pixels`` <= 2^31 / M) the fraction wraps exactly where the remainder does.  (m = M, a diagonal, moves the
+        minor axis every pixel: both steps in the major one, K = 0.)
+
+        Runs are ordered solid before styled, longest first, so that a warp's threads take the
+        same path for as many turns: a pixel that runs of different colours share takes the colour
+        of the thread that stores last (on the raster device: of the vector drawn last)."""
         n = len(rows)
+        empty = np.zeros((0, ITEM_WORDS), dtype=np.int64)
+        if not n:
+            return empty
+        fb = self.fb
         kind = rows[:, 6].astype(np.int64)
         stroke = kind == KIND_STROKE
-        joined = kind == KIND_JOINED
+        joined = (kind == KIND_JOINED).astype(np.int64)
         intensity = rows[:, 7].astype(np.int64)
         style = np.where(stroke, 0, rows[:, 8].astype(np.int64))
         colour = rows[:, 10].astype(np.int64)
         ends = np.floor(rows[:, 0:4]).astype(np.int64)
         c0, r0 = self.to_pixels(ends[:, 0], ends[:, 1])
         c1, r1 = self.to_pixels(ends[:, 2], ends[:, 3])
-        major = np.maximum(np.abs(c1 - c0), np.abs(r1 - r0))
-        kept = major + 1 - joined
+        dx, dy = c1 - c0, r1 - r0
+        ax, ay = np.abs(dx), np.abs(dy)
+        M = np.maximum(ax, ay)
+        m = np.minimum(ax, ay)
+        if int(M.max()) * run_pixels > 1 << 31:
+            raise ValueError(f"a vector of {int(M.max())} pixels: runs of {run_pixels} need more than "
+                             "the line kernel's 32-bit fractions")
+        # the line style's phase: pixel i of a vector takes the style at (phase + i - joined), counted
+        # over the run of equal attributes (restarting at a vector that is not joined), as on the raster
+        kept = M + 1 - joined
         change = np.ones(n, dtype=bool)
         change[1:] = (colour[1:] != colour[:-1]) | (intensity[1:] != intensity[:-1]) | (style[1:] != style[:-1])
         first = np.cumsum(kept) - kept
-        reset_at = np.where(change | ~joined, first, 0)
+        reset_at = np.where(change | (joined == 0), first, 0)
         phase = first - np.maximum.accumulate(reset_at)
-        # the style repeated to 32 bits (every length divides 32) and turned so that bit (i mod 32)
-        # is pixel i of the vector: pixel ``joined`` (the first written) takes the style at ``phase``
-        rep = np.array([p[0] for p in self.patterns], dtype=np.uint64)[style]
-        turn = ((phase - joined) % 32).astype(np.uint64)
+        # the axes: A major, B minor; their starts, signs, sizes and byte steps
+        xmaj = ax >= ay
+        W, H, stride = fb.width, fb.height, fb.stride_bytes
+        A0, B0 = np.where(xmaj, c0, r0), np.where(xmaj, r0, c0)
+        sA, sB = np.where(xmaj, np.sign(dx), np.sign(dy)), np.where(xmaj, np.sign(dy), np.sign(dx))
+        NA, NB = np.where(xmaj, W, H), np.where(xmaj, H, W)
+        stepA = sA * np.where(xmaj, 1, stride)
+        stepB = sB * np.where(xmaj, stride, 1)
+        # clipping: the range of i inside on the major axis ...
+        inside_a = (A0 >= 0) & (A0 < NA)
+        lo = np.where(sA > 0, -A0, np.where(sA < 0, A0 - NA + 1, np.where(inside_a, 0, M + 1)))
+        hi = np.where(sA > 0, NA - 1 - A0, np.where(sA < 0, A0, M))
+        # ... and on the minor one: off(i) in [tlo, thi]
+        tlo = np.where(sB >= 0, -B0, B0 - NB + 1)
+        thi = np.where(sB >= 0, NB - 1 - B0, B0)
+        mm = np.maximum(m, 1)
+        ilo = -((-(2 * M * tlo - M + 1)) // (2 * mm))
+        ihi = (2 * M * thi + M) // (2 * mm)
+        inside_b = (B0 >= 0) & (B0 < NB)
+        ilo = np.where(m > 0, ilo, np.where(inside_b, 0, M + 1))
+        ihi = np.where(m > 0, ihi, M)
+        i0 = np.maximum.reduce([joined, lo, ilo])
+        i1 = np.minimum.reduce([M, hi, ihi])
+        count = np.maximum(i1 - i0 + 1, 0)
+        # the runs
+        pieces = -(-count // run_pixels)
+        v = np.repeat(np.arange(n), pieces)
+        if not v.size:
+            return empty
+        k = np.arange(v.size) - np.repeat(np.cumsum(pieces) - pieces, pieces)
+        s = i0[v] + k * run_pixels
+        cnt = np.minimum(run_pixels, i1[v] - s + 1)
+        Mv, mv = M[v], m[v]
+        off, frac, slope = fixed_point(s, mv, Mv)
+        a = A0[v] + sA[v] * s
+        b = B0[v] + sB[v] * off
+        x, y = np.where(xmaj[v], a, b), np.where(xmaj[v], b, a)
+        diagonal = (mv == Mv) & (Mv > 0)
+        major = stepA[v] + np.where(diagonal, stepB[v], 0)
+        # the style: bit 31 of (pattern << (pixels left)) is the style at phase + (s + j) - joined
+        # for pixel j of the run (pixels left: cnt - j), i.e. the repeated style turned right by T
+        rep = np.array([p[0] for p in self.patterns], dtype=np.uint64)[style[v]]
+        turn = ((s + cnt - 31 - joined[v] + phase[v]) % 32).astype(np.uint64)
         bits = ((rep >> turn) | (rep << (np.uint64(32) - turn))) & np.uint64(0xFFFFFFFF)
-        items = np.stack([c0, r0, c1, r1, joined.astype(np.int64), colour, bits.astype(np.int64),
-                          np.zeros(n, dtype=np.int64)], axis=1)
-        return (items & 0xFFFFFFFF).astype(np.uint32)
+        pattern = np.where(style[v] == 0, 0xFFFFFFFF, bits.astype(np.int64))
+        out = np.stack([cnt, self.fb_base + y * stride + x, major, stepB[v], slope, frac, pattern, colour[v]], axis=1)
+        order = np.lexsort((-cnt, style[v] != 0))
+        return out[order]
 
     def _draw(self, rows: np.ndarray, st: RenderStats, buffer) -> int:
         st.primitives = len(rows)
         if not len(rows):
             return 0
         fb = self.fb
-        items = self.work_items(rows)
-        n = items.shape[0]
+        self.fb_base = fb.base_addresses[fb._buffer(buffer)]
         dram = self.gpu.dram
+        items = self.work_items(rows)
         if self.work_base + items.nbytes > dram.size:
-            raise ValueError(f"{n} work items do not fit in DRAM after the frame buffers")
+            # more runs than the DRAM after the frame buffers holds: one run per vector (none has
+            # more pixels inside than the frame buffer is wide or high), then give up
+            items = self.work_items(rows, max(RUN_PIXELS, int(fb.width), int(fb.height)))
+        if self.work_base + items.nbytes > dram.size:
+            raise ValueError(f"{items.shape[0] * 32} work items do not fit in DRAM after the frame buffers")
         dram.words[self.work_base // 4:self.work_base // 4 + items.size] = items.reshape(-1)
-        b = fb._buffer(buffer)
-        params = [n, self.work_base, fb.base_addresses[b], fb.stride_bytes, fb.width, fb.height]
-        grid = -(-n // BLOCK_THREADS)
+        params = [self.work_base]
+        grid = items.shape[0] * 32 // BLOCK_THREADS
         if self._stepping:
             self.gpu.begin(self.kernel, grid, BLOCK_THREADS, params)
             return 0

@@ -164,8 +164,9 @@ def test_single_step_runs_one_sm_cycle_and_the_listing_follows_the_warps():
 
 def test_the_line_kernel_keeps_its_recorded_cycles():
     # line.asm's figures on this display file as the executor before its values ran ahead of
-    # issue (SM._catch_up, commit c01ea4b's core) gives them: the same cycles, counters and
-    # pixels, re-render after re-render, run ahead or one SM cycle at a time
+    # issue (SM._catch_up, commit c01ea4b's core, run with this kernel and binning) gives them:
+    # the same cycles, counters and pixels, re-render after re-render, run ahead or one SM
+    # cycle at a time
     import hashlib
 
     fields = ("issued", "thread_instructions", "stall_dependency", "stall_memory", "stall_pipe_busy",
@@ -178,6 +179,6 @@ def test_the_line_kernel_keeps_its_recorded_cycles():
         for _ in range(2):
             m.board.firmware.regenerate("again")
             got.append([r.last_launch.cycles] + [r.last_launch.counters[f] for f in fields])
-        assert got == [[109692, 12480, 108766, 96644, 392, 176, 4909, 4409]] * 2
+        assert got == [[10491, 2556, 47873, 12964, 878, 187, 4725, 3802]] * 2
         fb = m.board.framebuffer
         assert hashlib.sha1(fb.pixels(fb.draw_buffer).tobytes()).hexdigest() == "f7d416405f223037528f3c2047ff90e0fad125f4"

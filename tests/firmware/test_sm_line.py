@@ -1,0 +1,183 @@
+"""The gpu board's line kernel and its binning: the raster device's pixels, clipped on the controller.
+
+``SMRenderer.runs`` clips every vector to the frame buffer and cuts what is inside into runs
+that one thread of ``firmware/sm/line.asm`` walks with one address register and a 32-bit
+fraction.  These tests replay the runs as the kernel walks them and compare with the raster
+device's scan conversion (``RasterRenderer``) of the same beam motions -- vectors that leave
+the frame buffer on every side, joined vectors, every line style with its phase running on
+along joined vectors -- then run the kernel itself on the SMs.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from devices.framebuffer import FrameBuffer, VideoMemory
+from devices.random_scan import KIND_JOINED, KIND_STROKE
+from devices.sm.config import SMConfig
+from devices.sm.gpu import GPU
+from firmware.scan_convert.renderer import RasterRenderer, RenderStats
+from firmware.sm.renderer import RUN_PIXELS, SMRenderer, fixed_point
+
+M32 = 0xFFFFFFFF
+W, H = 100, 70
+KIND_VECTOR = 0
+
+
+def _boards(width=W, height=H, work_bytes=1 << 16):
+    buf = -(-width * height // 128) * 128
+    vm = VideoMemory(2 * buf + work_bytes)
+    gpu = GPU(SMConfig(), n_sms=2, memory=vm)
+    fb = FrameBuffer(vm, width, height, 8, base_addresses=(0, buf))
+    sm = SMRenderer(np.zeros(16, dtype=np.uint16), fb, gpu, 2 * buf)
+    fb_r = FrameBuffer(VideoMemory(buf), width, height, 8)
+    raster = RasterRenderer(np.zeros(16, dtype=np.uint16), fb_r)
+    return sm, raster
+
+
+def _rows(rng, n, lo=-700, hi=1800, styles=True, colours=(1,)):
+    """Beam-on motions (columns as the display processor's sink hands them over): random polylines
+    of joined vectors, some starting anew, in units that reach well past the face on every side."""
+    rows = np.zeros((n, 13))
+    pos = rng.integers(lo, hi, 2)
+    style = colour = 0
+    for k in range(n):
+        fresh = k == 0 or rng.random() < 0.25
+        if fresh:
+            pos = rng.integers(lo, hi, 2)
+            style = int(rng.integers(0, 4)) if styles else 0
+            colour = int(rng.choice(colours))
+        step = rng.integers(-300, 301, 2) if rng.random() < 0.8 else rng.integers(-3, 4, 2)
+        end = np.clip(pos + step, lo, hi)
+        kind = KIND_VECTOR if fresh else (KIND_STROKE if rng.random() < 0.1 else KIND_JOINED)
+        rows[k, 0:4] = (pos[0], pos[1], end[0], end[1])
+        rows[k, 6], rows[k, 7], rows[k, 8], rows[k, 10] = kind, 7, style, colour
+        pos = end
+    return rows
+
+
+def _walk(runs):
+    """The pixels ``line.asm`` writes for ``runs``: (byte address, colour), walked as the kernel does."""
+    out = []
+    for n, addr, major, minor, slope, frac, pattern, colour in (runs & M32).tolist():
+        left = n
+        while left > 0:
+            if pattern == M32 or (pattern << (left & 31)) & 0x80000000:
+                out.append((addr, colour))
+            addr = (addr + major) & M32
+            frac = (frac + slope) & M32
+            if frac < slope:                     # the fraction wrapped: the minor axis moves
+                addr = (addr + minor) & M32
+            left -= 1
+    return out
+
+
+def _raster_pixels(raster, rows):
+    fb = raster.fb
+    fb.clear(0)
+    raster._draw(rows, RenderStats(), None)
+    return fb.pixels(fb.draw_buffer)
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_the_runs_are_the_raster_devices_pixels_clipped_to_the_frame_buffer(seed):
+    rng = np.random.default_rng(seed)
+    sm, raster = _boards()
+    rows = _rows(rng, 60)
+    expected = _raster_pixels(raster, rows)
+    sm.fb_base = sm.fb.base_addresses[0]
+    runs = sm.runs(rows)
+    assert (runs[:, 0] >= 1).all() and (runs[:, 0] <= RUN_PIXELS).all()
+    got = np.zeros((H, W), dtype=np.uint8)
+    for addr, colour in _walk(runs):
+        offset = addr - sm.fb_base
+        assert 0 <= offset < W * H                  # clipped on the controller: never outside
+        got[offset // W, offset % W] = colour
+    assert (got == expected).all()
+
+
+def test_a_vector_crossing_the_whole_buffer_is_clipped_at_both_ends_and_cut_into_runs():
+    sm, raster = _boards()
+    rows = np.zeros((2, 13))
+    rows[0, 0:4] = (-2000, -900, 3000, 1900)          # shallow, far outside at both ends
+    rows[1, 0:4] = (300, -5000, 520, 6000)            # steep
+    rows[:, 7], rows[:, 10] = 7, 1
+    sm.fb_base = 0
+    runs = sm.runs(rows)
+    # cut into runs: as many pixels as each vector has inside (the two share the pixel where they cross)
+    inside = sum(int((_raster_pixels(raster, rows[k:k + 1]) > 0).sum()) for k in range(2))
+    assert len(runs) > 2 and runs[:, 0].sum() == inside
+    got = np.zeros(W * H, dtype=np.uint8)
+    for addr, colour in _walk(runs):
+        got[addr] = colour
+    assert (got.reshape(H, W) == _raster_pixels(raster, rows)).all()
+
+
+def test_vectors_wholly_outside_give_no_runs():
+    sm, _ = _boards()
+    rows = np.zeros((3, 13))
+    rows[0, 0:4] = (-900, 100, -50, 800)
+    rows[1, 0:4] = (1100, 1100, 1500, 1400)
+    rows[2, 0:4] = (-300, 1200, 1400, 1300)             # passes above the face
+    rows[:, 7], rows[:, 10] = 7, 1
+    sm.fb_base = 0
+    assert sm.runs(rows).shape == (0, 8)
+
+
+def test_the_fraction_wraps_exactly_where_bresenhams_remainder_does():
+    # the run's 32-bit fraction starts at ceil(2^32 r / 2M) and grows by ceil(2^32 m / M): its wraps
+    # are the minor axis's steps of floor((2 i m + M - 1) / 2M), for every slope and start, up to
+    # RUN_PIXELS steps, small vectors exhaustively and long ones sampled up to 2^24 pixels
+    rng = np.random.default_rng(7)
+    Ms = np.concatenate([np.arange(1, 48), rng.integers(48, 1 << 24, 300)])
+    for M in Ms.tolist():
+        m = np.arange(M + 1) if M < 48 else np.concatenate([[0, 1, M - 1, M], rng.integers(0, M, 20)])
+        s = np.arange(M + 1) if M < 48 else rng.integers(0, M + 1, 20)
+        mm, ss = (a.ravel() for a in np.meshgrid(m, s))
+        off0, frac, slope = fixed_point(ss, mm, np.full_like(ss, M))
+        assert (off0 == (2 * ss * mm + M - 1) // (2 * M)).all()
+        assert (frac < 1 << 32).all() and (slope < 1 << 32).all()
+        slope = np.where(mm == M, 1 << 32, slope)            # (the kernel steps a diagonal's minor axis with its major)
+        j = np.arange(RUN_PIXELS)
+        wraps = (frac[:, None] + j[None, :] * slope[:, None]) >> 32
+        exact = (2 * (ss[:, None] + j) * mm[:, None] + M - 1) // (2 * M) - off0[:, None]
+        assert (wraps == exact).all(), M
+
+
+def test_a_vector_too_long_for_32_bit_fractions_is_refused():
+    sm, _ = _boards()
+    rows = np.zeros((1, 13))
+    rows[0, 0:4] = (0, 0, 1 << 38, 10)
+    rows[0, 7], rows[0, 10] = 7, 1
+    with pytest.raises(ValueError, match="32-bit fractions"):
+        sm.runs(rows)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_the_kernel_on_the_sms_draws_the_raster_devices_pixels(seed):
+    rng = np.random.default_rng(100 + seed)
+    sm, raster = _boards(160, 120)
+    rows = _rows(rng, 90)
+    expected = _raster_pixels(raster, rows)
+    fb = sm.fb
+    fb.clear(0)
+    written = sm._draw(rows, RenderStats(), None)
+    assert (fb.pixels(fb.draw_buffer) == expected).all()
+    assert written == sm.last_launch.counters["bytes_stored"] > 0
+
+
+def test_more_runs_than_dram_holds_fall_back_to_one_run_per_vector():
+    # room for 128 work items after the frame buffers: 80 long vectors are cut into more runs
+    # than that, so each vector becomes one run (the same pixels); more vectors than items: refused
+    rng = np.random.default_rng(5)
+    sm, raster = _boards(160, 120, work_bytes=128 * 32)
+    rows = _rows(rng, 80, lo=0, hi=1023, styles=True)
+    rows[:, 0:4] = np.where(np.arange(80)[:, None] % 2, [0, 0, 1023, 1023], [0, 1023, 1023, 0]) + rng.integers(-40, 40, (80, 4))
+    assert len(sm.runs(rows)) > 128
+    expected = _raster_pixels(raster, rows)
+    fb = sm.fb
+    fb.clear(0)
+    sm._draw(rows, RenderStats(), None)
+    assert (fb.pixels(fb.draw_buffer) == expected).all()
+    with pytest.raises(ValueError, match="do not fit"):
+        sm._draw(np.repeat(rows, 4, axis=0), RenderStats(), None)
