@@ -32,6 +32,9 @@ from devices.framebuffer import VideoMemory
 from devices.sm.config import DRAMConfig
 
 
+FLUSH_IN_PYTHON = 256      # posted addresses up to which ``flush`` serves them one access at a time
+
+
 class SMMemoryFault(IndexError):
     """An access outside memory or not aligned to its size."""
 
@@ -127,6 +130,9 @@ class DRAM:
         ``transaction`` for each, in one loop; the cycle the last data is back."""
         if self._post_n:
             self.flush()
+        return self._serve(lines, sectors, first_arrival)
+
+    def _serve(self, lines, sectors, first_arrival: int) -> int:
         c = self.config
         il, nch, rowb, nb = c.interleave_bytes, c.channels, c.row_bytes, c.banks
         sb, bpc, miss_cycles = c.sector_bytes, c.bytes_per_cycle, c.row_miss_cycles
@@ -197,6 +203,14 @@ class DRAM:
             return
         c = self.config
         sb, per, lb = c.sector_bytes, c.line_bytes // c.sector_bytes, c.line_bytes
+        if len(self._post_addr) <= FLUSH_IN_PYTHON:          # a few: numpy's set-up costs more
+            addrs, k = self._post_addr, 0
+            for n, first in zip(self._post_n, self._post_first):
+                lines, sectors = coalesce_lists(addrs[k:k + n], lb, sb)
+                self._serve(lines, sectors, first)
+                k += n
+            self._post_addr, self._post_n, self._post_first = [], [], []
+            return
         addr = np.array(self._post_addr, dtype=np.int64)
         sizes = np.array(self._post_n, dtype=np.int64)
         firsts = np.array(self._post_first, dtype=np.int64)

@@ -16,7 +16,7 @@ numpy on the controller:
    device) and its colour (``SMRenderer.runs``);
 2. the work items are written into DRAM after the two frame buffers, each warp's fields side by
    side (a field of 32 threads is one 128-byte line);
-3. ``line.asm`` is launched with one thread per run (128 per block): each thread steps its
+3. ``line.asm`` is launched with one thread per run (192 per block: 2 SMs hold 3,072): each thread steps its
    address along the major axis, and along the minor one when its fraction wraps, and writes
    its pixels with STB -- no clip tests, four pixels a turn.  (``start_stepped`` /
    ``step_cycle``: the same re-render with its kernel run one SM cycle at a time.)
@@ -39,7 +39,7 @@ from firmware.scan_convert.renderer import RasterRenderer, RenderStats
 
 KERNEL_DIR = Path(__file__).parent
 ITEM_WORDS = 8
-BLOCK_THREADS = 128
+BLOCK_THREADS = 192
 RUN_PIXELS = 64         # the most pixels one thread of line.asm writes
 
 

@@ -455,21 +455,28 @@ def test_dram_serves_a_warp_access_as_one_transaction_after_another(access, befo
        st.sampled_from([DRAMConfig(), SMALL.dram, DRAMConfig(channels=3, banks=2, row_bytes=512),
                         DRAMConfig(channels=1, banks=1, row_bytes=256, bytes_per_cycle=8)]))
 def test_posted_stores_are_served_as_if_each_were_served_at_once(accesses, cfg):
-    # Stores are posted (DRAM.post) and served in one go (DRAM.flush, numpy over all their lines)
-    # when something reads the channels: the same cycles, row hits and counters as serving every
-    # access's lines one DRAM.transaction after another, in posting order, loads in between
+    # Stores are posted (DRAM.post) and served in one go (DRAM.flush: numpy over all their lines,
+    # or access by access when they are few) when something reads the channels: the same cycles,
+    # row hits and counters as serving every access's lines one DRAM.transaction after another,
+    # in posting order, loads in between
+    import devices.sm.memory as memory
     from devices.sm.memory import DRAM, coalesce_lists
-    ref, got = DRAM(1 << 16, cfg), DRAM(1 << 16, cfg)
-    t = 0
-    for is_load, addresses, gap in accesses:
-        t += gap
-        lines, sectors = coalesce_lists(addresses, cfg.line_bytes, cfg.sector_bytes)
-        back = max(ref.transaction(a, n, t + k) for k, (a, n) in enumerate(zip(lines, sectors)))
-        if is_load:
-            assert got.serve(lines, sectors, t) == back
-        else:
-            got.post(addresses, t)
-    assert (got.counters(), got.channel_free, got.open_row) == (ref.counters(), ref.channel_free, ref.open_row)
+    default = memory.FLUSH_IN_PYTHON
+    try:
+        for memory.FLUSH_IN_PYTHON in (0, default):
+            ref, got = DRAM(1 << 16, cfg), DRAM(1 << 16, cfg)
+            t = 0
+            for is_load, addresses, gap in accesses:
+                t += gap
+                lines, sectors = coalesce_lists(addresses, cfg.line_bytes, cfg.sector_bytes)
+                back = max(ref.transaction(a, n, t + k) for k, (a, n) in enumerate(zip(lines, sectors)))
+                if is_load:
+                    assert got.serve(lines, sectors, t) == back
+                else:
+                    got.post(addresses, t)
+            assert (got.counters(), got.channel_free, got.open_row) == (ref.counters(), ref.channel_free, ref.open_row)
+    finally:
+        memory.FLUSH_IN_PYTHON = default
 
 # ---------------------------------------------------------------------------- the executor's speed-ups keep every cycle
 # Register-only instructions' values run ahead of their issue (``SM._catch_up``), one numpy

@@ -167,13 +167,13 @@ def test_the_kernel_on_the_sms_draws_the_raster_devices_pixels(seed):
 
 
 def test_more_runs_than_dram_holds_fall_back_to_one_run_per_vector():
-    # room for 128 work items after the frame buffers: 80 long vectors are cut into more runs
+    # room for 192 work items after the frame buffers: 80 long vectors are cut into more runs
     # than that, so each vector becomes one run (the same pixels); more vectors than items: refused
     rng = np.random.default_rng(5)
-    sm, raster = _boards(160, 120, work_bytes=128 * 32)
+    sm, raster = _boards(160, 120, work_bytes=192 * 32)
     rows = _rows(rng, 80, lo=0, hi=1023, styles=True)
     rows[:, 0:4] = np.where(np.arange(80)[:, None] % 2, [0, 0, 1023, 1023], [0, 1023, 1023, 0]) + rng.integers(-40, 40, (80, 4))
-    assert len(sm.runs(rows)) > 128
+    assert len(sm.runs(rows)) > 192
     expected = _raster_pixels(raster, rows)
     fb = sm.fb
     fb.clear(0)
