@@ -120,8 +120,9 @@ class SMRenderer(RasterRenderer):
         pixel, the minor axis moving when it wraps.  Rounding up both keeps the fraction at or
         above the exact value and less than (j + 1) / 2^32 above it after j steps, while the exact
         value is at least 1 / 2 M short of the next integer: so for j < 2^31 / M (runs of
-        ``run_pixels`` <= 2^31 / M) the fraction wraps exactly where the remainder does.  (m = M, a diagonal, moves the
-        minor axis every pixel: both steps in the major one, K = 0.)
+        ``run_pixels`` <= 2^31 / M, else of one pixel) the fraction wraps exactly where the
+        remainder does.  (m = M, a diagonal, moves the minor axis every pixel: both steps in the
+        major one, K = 0.)
 
         Runs are ordered solid before styled, longest first, so that a warp's threads take the
         same path for as many turns: a pixel that runs of different colours share takes the colour
@@ -144,9 +145,13 @@ class SMRenderer(RasterRenderer):
         ax, ay = np.abs(dx), np.abs(dy)
         M = np.maximum(ax, ay)
         m = np.minimum(ax, ay)
-        if int(M.max()) * run_pixels > 1 << 31:
-            raise ValueError(f"a vector of {int(M.max())} pixels: runs of {run_pixels} need more than "
-                             "the line kernel's 32-bit fractions")
+        if int(M.max()) >= 1 << 30:
+            raise ValueError(f"a vector of {int(M.max())} pixels: more than the line kernel's 32-bit "
+                             "fractions hold")
+        # runs of ``run_pixels`` while the fractions are exact for them (M run_pixels <= 2^31); a
+        # vector longer than that (a transformation threw it far off the frame buffer) is cut into
+        # runs of one pixel: its clipped part, at most the frame buffer's width or height
+        run = np.where(M * run_pixels <= 1 << 31, run_pixels, 1)
         # the line style's phase: pixel i of a vector takes the style at (phase + i - joined), counted
         # over the run of equal attributes (restarting at a vector that is not joined), as on the raster
         kept = M + 1 - joined
@@ -180,13 +185,13 @@ class SMRenderer(RasterRenderer):
         i1 = np.minimum.reduce([M, hi, ihi])
         count = np.maximum(i1 - i0 + 1, 0)
         # the runs
-        pieces = -(-count // run_pixels)
+        pieces = -(-count // run)
         v = np.repeat(np.arange(n), pieces)
         if not v.size:
             return empty
         k = np.arange(v.size) - np.repeat(np.cumsum(pieces) - pieces, pieces)
-        s = i0[v] + k * run_pixels
-        cnt = np.minimum(run_pixels, i1[v] - s + 1)
+        s = i0[v] + k * run[v]
+        cnt = np.minimum(run[v], i1[v] - s + 1)
         Mv, mv = M[v], m[v]
         off, frac, slope = fixed_point(s, mv, Mv)
         a = A0[v] + sA[v] * s

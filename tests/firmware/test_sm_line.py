@@ -144,12 +144,30 @@ def test_the_fraction_wraps_exactly_where_bresenhams_remainder_does():
         assert (wraps == exact).all(), M
 
 
-def test_a_vector_too_long_for_32_bit_fractions_is_refused():
+def test_a_vector_thrown_far_off_the_buffer_is_cut_into_single_pixels_and_a_huge_one_refused():
+    # M = ~2^27 pixels: too long for runs of RUN_PIXELS with 32-bit fractions, so its part inside
+    # is runs of one pixel -- the closed form's pixels, checked here in Python integers
     sm, _ = _boards()
     rows = np.zeros((1, 13))
-    rows[0, 0:4] = (0, 0, 1 << 38, 10)
+    x0, y0, x1, y1 = -(1 << 30), 300, (1 << 30) + 12345, 700
+    rows[0, 0:4] = (x0, y0, x1, y1)
     rows[0, 7], rows[0, 10] = 7, 1
-    with pytest.raises(ValueError, match="32-bit fractions"):
+    sm.fb_base = 0
+    runs = sm.runs(rows)
+    assert len(runs) and (runs[:, 0] == 1).all()
+    c0, r0 = (int(v[0]) for v in sm.to_pixels(np.array([x0]), np.array([y0])))
+    c1, r1 = (int(v[0]) for v in sm.to_pixels(np.array([x1]), np.array([y1])))
+    M, m = c1 - c0, abs(r1 - r0)
+    sy = -1 if r1 < r0 else 1
+    expected = set()
+    for x in range(W):
+        i = x - c0
+        y = r0 + sy * ((2 * i * m + M - 1) // (2 * M))
+        if 0 <= y < H:
+            expected.add(y * W + x)
+    assert {a for a, _ in _walk(runs)} == expected and len(expected) > 50
+    rows[0, 2] = float(1 << 40)
+    with pytest.raises(ValueError, match="32-bit"):
         sm.runs(rows)
 
 
