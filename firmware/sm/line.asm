@@ -19,8 +19,9 @@
 ; The minor axis moves when the fraction wraps (it becomes smaller than K: an unsigned compare):
 ; the controller chose K and the run's first fraction so that these are exactly the pixels of
 ; firmware.scan_convert's closed form floor((2 i m + M - 1) / (2 M)).  No clip tests (the runs are
-; inside), one address register.  Solid runs write four pixels a turn (the last three guarded by
-; the pixels left); styled runs one.
+; inside), one address register.  Solid runs write four pixels a turn while four are left, then
+; one a turn (5.75 warp instructions a pixel in the first loop: no pixel is guarded, so a warp's
+; stores have all its lanes); styled runs one a turn.
 
         S2R   R0, SR_GTID
         SHR   R1, R0, 5             ; my warp's item group
@@ -43,35 +44,42 @@
         MOVI  R30, -1
         ISETP.NE P1, R10, R30
     @P1 BRA   styled
-        MOVI  R27, 1
-        MOVI  R28, 2
-        MOVI  R29, 3
-solid:  STB   [R5+0], R11           ; a pixel
+        MOVI  R26, 4
+        ISETP.LT P1, R4, R26
+    @P1 BRA   tail
+solid:  STB   [R5+0], R11           ; four pixels a turn while four are left
         IADD  R5, R5, R6            ; step the major axis
         IADD  R9, R9, R8
         ISETP.LT.U P3, R9, R8
     @P3 IADD  R5, R5, R7            ; and the minor one when the fraction wraps
-        ISETP.GT P2, R4, R27
-    @P2 STB   [R5+0], R11           ; the second, if the run has it
+        STB   [R5+0], R11
         IADD  R5, R5, R6
         IADD  R9, R9, R8
         ISETP.LT.U P3, R9, R8
     @P3 IADD  R5, R5, R7
-        ISETP.GT P2, R4, R28
-    @P2 STB   [R5+0], R11           ; the third
+        STB   [R5+0], R11
         IADD  R5, R5, R6
         IADD  R9, R9, R8
         ISETP.LT.U P3, R9, R8
     @P3 IADD  R5, R5, R7
-        ISETP.GT P2, R4, R29
-    @P2 STB   [R5+0], R11           ; the fourth
+        STB   [R5+0], R11
         IADD  R5, R5, R6
         IADD  R9, R9, R8
         ISETP.LT.U P3, R9, R8
     @P3 IADD  R5, R5, R7
         IADD  R4, R4, -4
-        ISETP.GT P1, R4, R31
+        ISETP.GE P1, R4, R26
     @P1 BRA   solid
+tail:   ISETP.LE P1, R4, R31
+    @P1 EXIT                        ; a multiple of four: done
+one:    STB   [R5+0], R11           ; then one a turn
+        IADD  R5, R5, R6
+        IADD  R9, R9, R8
+        ISETP.LT.U P3, R9, R8
+    @P3 IADD  R5, R5, R7
+        IADD  R4, R4, -1
+        ISETP.GT P1, R4, R31
+    @P1 BRA   one
         EXIT
 styled: SHL   R2, R10, R4           ; the style's bit for this pixel: bit 31
         ISETP.LT P2, R2, R31

@@ -179,6 +179,6 @@ def test_the_line_kernel_keeps_its_recorded_cycles():
         for _ in range(2):
             m.board.firmware.regenerate("again")
             got.append([r.last_launch.cycles] + [r.last_launch.counters[f] for f in fields])
-        assert got == [[11304, 2520, 46721, 8018, 438, 328, 4709, 3798]] * 2
+        assert got == [[11692, 2499, 43036, 8452, 438, 303, 4710, 3798]] * 2
         fb = m.board.framebuffer
         assert hashlib.sha1(fb.pixels(fb.draw_buffer).tobytes()).hexdigest() == "f7d416405f223037528f3c2047ff90e0fad125f4"

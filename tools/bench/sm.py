@@ -14,13 +14,13 @@
                              forced ``regenerate`` -- the display processor's pass, binning (each
                              vector clipped and cut into runs of at most 64 pixels), and line.asm
                              launched and simulated cycle by cycle on 2 SMs (one launch of 11 blocks
-                             x 192 threads, one thread per run: 18,907 warp instructions, 6.5 per
-                             pixel of each lane in the loop; 80,733 DRAM transactions, one per pixel,
-                             since a warp's lanes are different vectors).  Its cycles are the DRAM's: a launch
+                             x 192 threads, one thread per run: 17,053 warp instructions, 5.75 per
+                             pixel of each lane in the main loop; 80,737 DRAM transactions, one per
+                             pixel, since a warp's lanes are different vectors).  Its cycles are the DRAM's: a launch
                              after another starts with the channels still busy with the last one's
                              ~81,000 stores (1/8 of its channel-busy cycles: ~189,000), which its
-                             loads queue behind, so a re-render takes ~193,000 cycles; the first
-                             launch on idle DRAM takes 44,866.
+                             loads queue behind, so a re-render takes ~190,000 cycles; the first
+                             launch on idle DRAM takes 44,685.
   sm_display_file_2k_refresh_fps  the same board and display file, unchanged: 60 Hz REFRESHES
                              (scan-out of the frame buffer onto the tube) per wall second.  Like
                              the raster board, the gpu board re-renders only when the display file
@@ -28,7 +28,7 @@
                              not the SMs'.  (A re-render of an unchanged file is not replayed from
                              a cache: the DRAM's open rows, its channels still busy with the last
                              stores and the round-robin pointers differ after every launch, so
-                             each re-render really takes different cycles: 193,508, 192,777, ...)
+                             each re-render really takes different cycles: 190,618, 192,694, ...)
 """
 from __future__ import annotations
 
