@@ -1007,21 +1007,19 @@ class SM:
         lat = self.config.lsu_latency
         half = lat // 2
         self.global_requests += 1
-        lb = c.line_bytes
-        if writes_reg or (addr and max(addr) - min(addr) < 4 * lb):
-            # a load (its register waits for the last line's data), or a store of a few lines: served now
-            lines, sectors = coalesce_lists(addr, lb, c.sector_bytes) if addr else ([], [])
+        if writes_reg:                  # a load: its register waits for the last line's data
+            lines, sectors = coalesce_lists(addr, c.line_bytes, c.sector_bytes) if addr else ([], [])
             n = len(lines)
             done = t + lat
             if n:
                 back = self.dram.serve(lines, sectors, t + half) + (lat - half)
                 if back > done:
                     done = back
-            if writes_reg:
-                r = ins.d.rd
-                w.reg_ready[r] = done
-                w.reg_unit[r] = LSU
-        else:                           # a scattered store: nothing waits for it; served with the next (DRAM.post)
+            r = ins.d.rd
+            w.reg_ready[r] = done
+            w.reg_unit[r] = LSU
+        else:                           # a store: nothing waits for it; served with the next (DRAM.post)
+            lb = c.line_bytes
             n = len({a // lb for a in addr})
             if n:
                 self.dram.post(addr, t + half)
