@@ -16,15 +16,16 @@ numpy on the controller:
    device) and its colour (``SMRenderer.runs``);
 2. the work items are written into DRAM after the two frame buffers, each warp's fields side by
    side (a field of 32 threads is one 128-byte line);
-3. ``line.asm`` is launched with one thread per run (192 per block: 2 SMs hold 3,072): each thread steps its
-   address along the major axis, and along the minor one when its fraction wraps, and writes
-   its pixels with STB -- no clip tests, four pixels a turn.  (``start_stepped`` /
+3. ``line.asm`` is launched with one thread per run (192 per block: 2 SMs hold 3,072): each
+   thread steps its address along the major axis, and along the minor one when its fraction
+   wraps, and writes its pixels with STB -- no clip tests, four pixels a turn.  (``start_stepped`` /
    ``step_cycle``: the same re-render with its kernel run one SM cycle at a time.)
 
 Coverage is the raster device's pixel for pixel.  Where they differ: pixels that several
 vectors of *different colours* cover take the colour of whichever thread stored last (on
 the raster device: the vector drawn last); runs are ordered by their length, not by the display
-file.  Within a warp the higher lane wins; across warps issue order decides.  Intensity is not shown (as on the raster's 8-bit indexed buffer).
+file.  Within a warp the higher lane wins; across warps issue order decides.  Intensity is not
+shown (as on the raster's 8-bit indexed buffer).
 """
 from __future__ import annotations
 

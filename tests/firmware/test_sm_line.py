@@ -137,7 +137,7 @@ def test_the_fraction_wraps_exactly_where_bresenhams_remainder_does():
         off0, frac, slope = fixed_point(ss, mm, np.full_like(ss, M))
         assert (off0 == (2 * ss * mm + M - 1) // (2 * M)).all()
         assert (frac < 1 << 32).all() and (slope < 1 << 32).all()
-        slope = np.where(mm == M, 1 << 32, slope)            # (the kernel steps a diagonal's minor axis with its major)
+        slope = np.where(mm == M, 1 << 32, slope)    # (the kernel steps a diagonal's minor axis with its major)
         j = np.arange(RUN_PIXELS)
         wraps = (frac[:, None] + j[None, :] * slope[:, None]) >> 32
         exact = (2 * (ss[:, None] + j) * mm[:, None] + M - 1) // (2 * M) - off0[:, None]
@@ -190,7 +190,8 @@ def test_more_runs_than_dram_holds_fall_back_to_one_run_per_vector():
     rng = np.random.default_rng(5)
     sm, raster = _boards(160, 120, work_bytes=192 * 32)
     rows = _rows(rng, 80, lo=0, hi=1023, styles=True)
-    rows[:, 0:4] = np.where(np.arange(80)[:, None] % 2, [0, 0, 1023, 1023], [0, 1023, 1023, 0]) + rng.integers(-40, 40, (80, 4))
+    diagonals = np.where(np.arange(80)[:, None] % 2, [0, 0, 1023, 1023], [0, 1023, 1023, 0])
+    rows[:, 0:4] = diagonals + rng.integers(-40, 40, (80, 4))
     assert len(sm.runs(rows)) > 192
     expected = _raster_pixels(raster, rows)
     fb = sm.fb

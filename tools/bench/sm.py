@@ -16,11 +16,11 @@
                              launched and simulated cycle by cycle on 2 SMs (one launch of 11 blocks
                              x 192 threads, one thread per run: 17,053 warp instructions, 5.75 per
                              pixel of each lane in the main loop; 80,737 DRAM transactions, one per
-                             pixel, since a warp's lanes are different vectors).  Its cycles are the DRAM's: a launch
-                             after another starts with the channels still busy with the last one's
-                             ~81,000 stores (1/8 of its channel-busy cycles: ~189,000), which its
-                             loads queue behind, so a re-render takes ~190,000 cycles; the first
-                             launch on idle DRAM takes 44,685.
+                             pixel, since a warp's lanes are different vectors).  Its cycles are
+                             the DRAM's: a launch after another starts with the channels still
+                             busy with the last one's ~81,000 stores (1/8 of its channel-busy
+                             cycles: ~189,000), which its loads queue behind, so a re-render takes
+                             ~190,000 cycles; the first launch on idle DRAM takes 44,685.
   sm_display_file_2k_refresh_fps  the same board and display file, unchanged: 60 Hz REFRESHES
                              (scan-out of the frame buffer onto the tube) per wall second.  Like
                              the raster board, the gpu board re-renders only when the display file
