@@ -121,7 +121,7 @@ class Ins:
     """One decoded instruction with everything the issue logic needs, built once per kernel."""
 
     __slots__ = ("pc", "d", "mnem", "unit", "ii", "latency", "srcs", "deps", "dsts", "batch", "guarded",
-                 "run", "kind", "rdelay", "outside", "stop")
+                 "run", "kind", "rdelay", "outside", "stop", "store")
 
     def __init__(self, pc: int, word: int, cfg: SMConfig):
         d = SIMT_ISA.decode(int(word))
@@ -170,6 +170,7 @@ class Ins:
         # touches state outside its SM: the shared DRAM, or (EXIT) may finish a block, which
         # takes the launch's next waiting block
         self.outside = m in ("LDG", "STG", "STB", "EXIT")
+        self.store = m in ("STG", "STB", "STS")      # reads registers, writes none: values may run past it
 
 
 _VIEW = {"u": "R", "s": "Ri", "f": "Rf"}
@@ -273,14 +274,23 @@ def _make_runner(ins: Ins):
 
 
 def decode_kernel(words, cfg: SMConfig) -> list[Ins]:
-    """The kernel's instructions; each knows ``stop``: the first address at or after it that is not
-    register-only (or the kernel's end) -- how far a warp's values may run ahead of its issue."""
+    """The kernel's instructions; each knows ``stop``: how far a warp's values may run ahead of its
+    issue from there -- the first address at or after it that is neither register-only nor a store,
+    or that overwrites a register (or predicate) a store before it in between reads (the store
+    must read the value it would at its issue), or the kernel's end.  A store writes no register,
+    so the values after it do not wait for it: only its sources must outlive it."""
     code = [Ins(pc, w, cfg) for pc, w in enumerate(words)]
     stop = len(code)
+    next_write: dict[int, int] = {}             # register -> the first instruction after here writing it
     for ins in reversed(code):
-        if not ins.batch:
+        if ins.store:
+            war = min((next_write.get(r, len(code)) for r in ins.srcs), default=len(code))
+            stop = min(stop, war)
+        elif not ins.batch:
             stop = ins.pc
         ins.stop = stop
+        for r in ins.dsts:
+            next_write[r] = ins.pc
     return code
 
 
@@ -470,11 +480,13 @@ class SM:
         Register-only instructions (``Ins.batch``) are not executed when they issue: their values
         depend only on the warp's own registers, which nothing else writes, so they can be computed
         later -- or earlier: a warp's *segment* is the straight line from its current pc to the next
-        instruction that is not register-only (a load, store, branch, exit, barrier, clock read) or
-        to its SIMT stack entry's reconvergence point, whichever comes first; until the warp issues
-        that instruction or reaches that point its path and its active lanes cannot change, so its
-        values may be computed for the whole segment at any time, even before the timing model
-        issues them.  They are computed when they are needed -- an instruction that reads values
+        instruction that is neither register-only nor a store (a load, branch, exit, barrier, clock
+        read), or that overwrites a source of a store before it that has not issued (``Ins.stop``;
+        when that store issues the segment runs on: ``_store_issued``), or to its SIMT stack
+        entry's reconvergence point, whichever comes first; until the warp issues that instruction
+        or reaches that point its path and its active lanes cannot change (a store changes neither,
+        and writes no register), so its values may be computed for the whole segment at any time,
+        even before the timing model issues them.  They are computed when they are needed -- an instruction that reads values
         (an address, a guard of a branch or exit, a stored word) or the end of the segment -- and then
         for every warp at once.  The timing never depends on them.
         """
@@ -697,7 +709,11 @@ class SM:
                         self.cycle = t
                         getattr(self, ins.kind)(w, ins, t, 0, top)
                         if not w.done:
-                            self._prepare(w, t, True)
+                            if ins.store:
+                                self._store_issued(w)
+                                self._prepare(w, t, False)
+                            else:
+                                self._prepare(w, t, True)
                         if not self.blocks:
                             return None
                         if not self._live_dirty:
@@ -840,9 +856,27 @@ class SM:
             changed = False
         else:
             getattr(self, ins.kind)(w, ins, t, s, top)
-            changed = True
+            changed = not ins.store
+            if ins.store and not w.done:
+                self._store_issued(w)
         if not w.done:
             self._prepare(w, t, changed)
+
+    def _store_issued(self, w: Warp) -> None:
+        """``w``'s store has issued (read its registers): its segment of values may now run on past
+        the instructions that overwrite them -- to where a segment starting after the store stops
+        (``Ins.stop``; its stack entry's reconvergence point at most)."""
+        s = w.slot
+        pc, r, m = w.stack[-1]
+        lim = self.code[pc].stop if pc < len(self.code) else pc
+        if pc <= r < lim:
+            lim = r
+        if lim > self.vlim[s]:
+            self.vlim[s] = lim
+            if self._vmask_int[s] != m:
+                self._vmask_int[s] = m
+                self.vfull[s] = m == self.full_mask
+                self.vmask[s] = self._bool_mask(m)
 
     def _prepare(self, w: Warp, t: int, changed: bool = True) -> None:
         """Pop finished stack entries; find the warp's next instruction and when it may issue.

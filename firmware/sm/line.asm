@@ -48,22 +48,22 @@
         ISETP.LT P1, R4, R26
     @P1 BRA   tail
 solid:  STB   [R5+0], R11           ; four pixels a turn while four are left
-        IADD  R5, R5, R6            ; step the major axis
+        IADD  R12, R5, R6           ; step the major axis (the next address in the next register:
+        IADD  R9, R9, R8            ;   no store's address is overwritten before the turn's end)
+        ISETP.LT.U P3, R9, R8
+    @P3 IADD  R12, R12, R7          ; and the minor one when the fraction wraps
+        STB   [R12+0], R11
+        IADD  R13, R12, R6
         IADD  R9, R9, R8
         ISETP.LT.U P3, R9, R8
-    @P3 IADD  R5, R5, R7            ; and the minor one when the fraction wraps
-        STB   [R5+0], R11
-        IADD  R5, R5, R6
+    @P3 IADD  R13, R13, R7
+        STB   [R13+0], R11
+        IADD  R14, R13, R6
         IADD  R9, R9, R8
         ISETP.LT.U P3, R9, R8
-    @P3 IADD  R5, R5, R7
-        STB   [R5+0], R11
-        IADD  R5, R5, R6
-        IADD  R9, R9, R8
-        ISETP.LT.U P3, R9, R8
-    @P3 IADD  R5, R5, R7
-        STB   [R5+0], R11
-        IADD  R5, R5, R6
+    @P3 IADD  R14, R14, R7
+        STB   [R14+0], R11
+        IADD  R5, R14, R6
         IADD  R9, R9, R8
         ISETP.LT.U P3, R9, R8
     @P3 IADD  R5, R5, R7

@@ -556,3 +556,59 @@ def test_coalescing_a_list_is_coalescing_an_array(addresses, sizes):
     from devices.sm.memory import coalesce, coalesce_lists
     lines, sectors = coalesce(np.array(addresses), *sizes)
     assert coalesce_lists(addresses, *sizes) == (lines.tolist(), sectors.tolist())
+
+
+# ---------------------------------------------------------------------------- values run past a store
+# A store writes no register, so a warp's values run on past it (``Ins.stop``) -- up to the first
+# instruction that overwrites a register or predicate a store before it still has to read.  Random
+# programs that store and then overwrite the stored value, the address and the guard, in loops and
+# if/else, leave the memory that the scalar reference executor leaves.
+@st.composite
+def store_programs(draw):
+    lines = ["    S2R R0, SR_GTID", "    SHL R15, R0, 6", "    MOVI R31, 0"]
+    for r in range(1, 7):
+        lines += [f"    LI R{r}, {draw(st.integers(-(1 << 31), (1 << 31) - 1))}", f"    IADD R{r}, R{r}, R0"]
+    lines += ["    ISETP.LT P0, R1, R2", "    ISETP.LT P1, R3, R31"]
+    label = 0
+    for _ in range(draw(st.integers(1, 14))):
+        kind = draw(st.integers(0, 5))
+        a, b = draw(st.integers(1, 6)), draw(st.integers(1, 6))
+        slot = draw(st.integers(0, 9))
+        guard = draw(st.sampled_from(["", "", "@P0 ", "@!P1 "]))
+        if kind == 0:                                   # store, then overwrite its value
+            op = draw(st.sampled_from(["STG", "STB"]))
+            lines += [f"    IADD R14, R15, {4 * slot}", f"{guard}{op} [R14+0], R{a}",
+                      f"    {draw(st.sampled_from(['IADD', 'XOR', 'IMUL']))} R{a}, R{a}, R{b}"]
+        elif kind == 1:                                 # store, then move the address register on
+            lines += [f"    IADD R14, R15, {4 * slot}", f"{guard}STG [R14+0], R{a}", "    IADD R14, R14, 4",
+                      f"    STB [R14+1], R{b}"]
+        elif kind == 2:                                 # a store guarded by a predicate then rewritten
+            lines += [f"    IADD R13, R15, {4 * slot}", f"@P1 STG [R13+0], R{a}", f"    ISETP.GT P1, R{a}, R{b}"]
+        elif kind == 3:                                 # register work
+            lines.append(f"    {draw(st.sampled_from(['IADD', 'ISUB', 'XOR', 'SHL', 'IMAX']))} R{a}, R{a}, R{b}")
+        elif kind == 4:                                 # a loop that stores every turn and steps its address
+            label += 1
+            lines += [f"    IADD R13, R15, {4 * slot}", f"    MOVI R12, {draw(st.integers(1, 4))}",
+                      f"loop{label}: STG [R13+0], R{a}", "    IADD R13, R13, 4", f"    IADD R{a}, R{a}, R0",
+                      "    IADD R12, R12, -1", "    ISETP.GT P2, R12, R31", f"@P2 BRA loop{label}"]
+        else:                                           # if / else, each path storing
+            label += 1
+            lines += [f"    IADD R14, R15, {4 * slot}", f"@P0 BRA else{label}", f"    STG [R14+0], R{a}",
+                      f"    IADD R{a}, R{a}, 7", f"    BRA join{label}", f"else{label}: STG [R14+0], R{b}",
+                      f"    IADD R{b}, R{b}, 9", f"join{label}: NOP"]
+    for r in range(1, 7):
+        lines.append(f"    STG [R15+{36 + 4 * r}], R{r}")
+    lines.append("    EXIT")
+    return "\n".join(lines)
+
+
+@settings(max_examples=50, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(store_programs(), st.sampled_from(["lrr", "gto"]), st.integers(1, 2))
+def test_values_running_past_stores_leave_the_memory_of_the_scalar_reference(src, policy, n_sms):
+    from devices.sm.reference import run_reference
+    k = assemble(src)
+    cfg = SMConfig(warp_size=8, sps=8, lsus=8, max_warps=8, alu_latency=3, policy=policy)
+    g = GPU(cfg, n_sms=n_sms, memory=4096)
+    g.launch_kernel(k, 3, 20)
+    ref = run_reference(k, 3, 20, memory=np.zeros(4096, dtype=np.uint8), warp_size=8)
+    assert (g.dram.bytes == ref).all()
