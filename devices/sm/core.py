@@ -472,10 +472,11 @@ class SM:
             if w is not None and not w.done:
                 self._catch_up(w)
 
-    def _catch_up(self, w: Warp) -> None:
-        """Compute ``w``'s register values up to its segment's end, and those of every other warp
-        whose segment covers the same addresses on the way: one numpy operation per address over
-        all the warps there.
+    def _catch_up(self, w: Warp, upto: int | None = None) -> None:
+        """Compute ``w``'s register values up to its segment's end (or to address ``upto``: a global
+        access needs only the values before it, and computing no further leaves more warps to join
+        the next computation), and those of every other warp whose segment covers the same
+        addresses on the way: one numpy operation per address over all the warps there.
 
         Register-only instructions (``Ins.batch``) are not executed when they issue: their values
         depend only on the warp's own registers, which nothing else writes, so they can be computed
@@ -493,6 +494,8 @@ class SM:
         s = w.slot
         vpc, vlim = self.vpc, self.vlim
         target = int(vlim[s])
+        if upto is not None and upto < target:
+            target = upto
         if vpc[s] >= target:
             return
         code = self.code
@@ -1016,7 +1019,7 @@ class SM:
         when no lane is active and guarded true."""
         d = ins.d
         m = top[2]
-        self._catch_up(w)
+        self._catch_up(w, ins.pc)
         if m == self.full_mask and not ins.guarded:
             lanes = slice(None)
         else:
