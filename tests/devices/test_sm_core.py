@@ -449,6 +449,35 @@ def test_dram_serves_a_warp_access_as_one_transaction_after_another(access, befo
     assert (a.channel_free, a.open_row, a.counters()) == (b.channel_free, b.open_row, b.counters())
 
 
+@settings(max_examples=80, deadline=None)
+@given(st.lists(st.tuples(st.booleans(), st.lists(st.integers(0, (1 << 14) - 1), min_size=1, max_size=40),
+                          st.integers(0, 60)), min_size=1, max_size=12),
+       st.sampled_from([DRAMConfig(), SMALL.dram, DRAMConfig(channels=3, banks=2, row_bytes=512),
+                        DRAMConfig(channels=1, banks=1, row_bytes=256, bytes_per_cycle=8)]))
+def test_posted_stores_are_served_as_if_each_were_served_at_once(accesses, cfg):
+    # Stores are posted (DRAM.post) and served in one go (DRAM.flush: numpy over all their lines,
+    # or access by access when they are few) when something reads the channels: the same cycles,
+    # row hits and counters as serving every access's lines one DRAM.transaction after another,
+    # in posting order, loads in between
+    import devices.sm.memory as memory
+    from devices.sm.memory import DRAM, coalesce_lists
+    default = memory.FLUSH_IN_PYTHON
+    try:
+        for memory.FLUSH_IN_PYTHON in (0, default):
+            ref, got = DRAM(1 << 16, cfg), DRAM(1 << 16, cfg)
+            t = 0
+            for is_load, addresses, gap in accesses:
+                t += gap
+                lines, sectors = coalesce_lists(addresses, cfg.line_bytes, cfg.sector_bytes)
+                back = max(ref.transaction(a, n, t + k) for k, (a, n) in enumerate(zip(lines, sectors)))
+                if is_load:
+                    assert got.serve(lines, sectors, t) == back
+                else:
+                    got.post(addresses, t)
+            assert (got.counters(), got.channel_free, got.open_row) == (ref.counters(), ref.channel_free, ref.open_row)
+    finally:
+        memory.FLUSH_IN_PYTHON = default
+
 # ---------------------------------------------------------------------------- the executor's speed-ups keep every cycle
 # Register-only instructions' values run ahead of their issue (``SM._catch_up``), one numpy
 # operation per address over all the warps there; the timing never reads them.  These kernels --
@@ -527,3 +556,59 @@ def test_coalescing_a_list_is_coalescing_an_array(addresses, sizes):
     from devices.sm.memory import coalesce, coalesce_lists
     lines, sectors = coalesce(np.array(addresses), *sizes)
     assert coalesce_lists(addresses, *sizes) == (lines.tolist(), sectors.tolist())
+
+
+# ---------------------------------------------------------------------------- values run past a store
+# A store writes no register, so a warp's values run on past it (``Ins.stop``) -- up to the first
+# instruction that overwrites a register or predicate a store before it still has to read.  Random
+# programs that store and then overwrite the stored value, the address and the guard, in loops and
+# if/else, leave the memory that the scalar reference executor leaves.
+@st.composite
+def store_programs(draw):
+    lines = ["    S2R R0, SR_GTID", "    SHL R15, R0, 6", "    MOVI R31, 0"]
+    for r in range(1, 7):
+        lines += [f"    LI R{r}, {draw(st.integers(-(1 << 31), (1 << 31) - 1))}", f"    IADD R{r}, R{r}, R0"]
+    lines += ["    ISETP.LT P0, R1, R2", "    ISETP.LT P1, R3, R31"]
+    label = 0
+    for _ in range(draw(st.integers(1, 14))):
+        kind = draw(st.integers(0, 5))
+        a, b = draw(st.integers(1, 6)), draw(st.integers(1, 6))
+        slot = draw(st.integers(0, 9))
+        guard = draw(st.sampled_from(["", "", "@P0 ", "@!P1 "]))
+        if kind == 0:                                   # store, then overwrite its value
+            op = draw(st.sampled_from(["STG", "STB"]))
+            lines += [f"    IADD R14, R15, {4 * slot}", f"{guard}{op} [R14+0], R{a}",
+                      f"    {draw(st.sampled_from(['IADD', 'XOR', 'IMUL']))} R{a}, R{a}, R{b}"]
+        elif kind == 1:                                 # store, then move the address register on
+            lines += [f"    IADD R14, R15, {4 * slot}", f"{guard}STG [R14+0], R{a}", "    IADD R14, R14, 4",
+                      f"    STB [R14+1], R{b}"]
+        elif kind == 2:                                 # a store guarded by a predicate then rewritten
+            lines += [f"    IADD R13, R15, {4 * slot}", f"@P1 STG [R13+0], R{a}", f"    ISETP.GT P1, R{a}, R{b}"]
+        elif kind == 3:                                 # register work
+            lines.append(f"    {draw(st.sampled_from(['IADD', 'ISUB', 'XOR', 'SHL', 'IMAX']))} R{a}, R{a}, R{b}")
+        elif kind == 4:                                 # a loop that stores every turn and steps its address
+            label += 1
+            lines += [f"    IADD R13, R15, {4 * slot}", f"    MOVI R12, {draw(st.integers(1, 4))}",
+                      f"loop{label}: STG [R13+0], R{a}", "    IADD R13, R13, 4", f"    IADD R{a}, R{a}, R0",
+                      "    IADD R12, R12, -1", "    ISETP.GT P2, R12, R31", f"@P2 BRA loop{label}"]
+        else:                                           # if / else, each path storing
+            label += 1
+            lines += [f"    IADD R14, R15, {4 * slot}", f"@P0 BRA else{label}", f"    STG [R14+0], R{a}",
+                      f"    IADD R{a}, R{a}, 7", f"    BRA join{label}", f"else{label}: STG [R14+0], R{b}",
+                      f"    IADD R{b}, R{b}, 9", f"join{label}: NOP"]
+    for r in range(1, 7):
+        lines.append(f"    STG [R15+{36 + 4 * r}], R{r}")
+    lines.append("    EXIT")
+    return "\n".join(lines)
+
+
+@settings(max_examples=50, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(store_programs(), st.sampled_from(["lrr", "gto"]), st.integers(1, 2))
+def test_values_running_past_stores_leave_the_memory_of_the_scalar_reference(src, policy, n_sms):
+    from devices.sm.reference import run_reference
+    k = assemble(src)
+    cfg = SMConfig(warp_size=8, sps=8, lsus=8, max_warps=8, alu_latency=3, policy=policy)
+    g = GPU(cfg, n_sms=n_sms, memory=4096)
+    g.launch_kernel(k, 3, 20)
+    ref = run_reference(k, 3, 20, memory=np.zeros(4096, dtype=np.uint8), warp_size=8)
+    assert (g.dram.bytes == ref).all()
