@@ -69,12 +69,53 @@ def units_to_pixels(x, y, width: int, height: int):
 
 
 # ------------------------------------------------------------------ Bresenham
-def bresenham_segments(segments):
+MAX_LINE_PIXELS = 1 << 30        # clip_steps' integer arithmetic is exact below this (2^62 products)
+
+
+def clip_steps(x0, y0, x1, y1, width: int, height: int, first=0):
+    """The steps ``[i0, i1]`` of Bresenham lines (int arrays of end points, pixels) that lie on a
+    ``width`` x ``height`` frame buffer, from step ``first`` (1: the first end point is not
+    written); ``i1 < i0`` when none do.
+
+    Step i of a line of major extent M and minor extent m is i along the major axis and
+    ``off(i) = floor((2 i m + M - 1) / (2 M))`` along the minor one (``bresenham_segments``).
+    Both coordinates are monotonic in i, so the steps inside are one range, found in integers
+    from the inverse of ``off``: off(i) >= t exactly when i >= ceil((2 M t - M + 1) / (2 m)), and
+    off(i) <= t exactly when i <= floor((2 M t + M) / (2 m)).  Exact for M < ``MAX_LINE_PIXELS``."""
+    x0, y0, x1, y1 = (np.asarray(a, dtype=np.int64) for a in (x0, y0, x1, y1))
+    dx, dy = x1 - x0, y1 - y0
+    ax, ay = np.abs(dx), np.abs(dy)
+    M, m = np.maximum(ax, ay), np.minimum(ax, ay)
+    xmaj = ax >= ay
+    A0, B0 = np.where(xmaj, x0, y0), np.where(xmaj, y0, x0)
+    sA, sB = np.where(xmaj, np.sign(dx), np.sign(dy)), np.where(xmaj, np.sign(dy), np.sign(dx))
+    NA, NB = np.where(xmaj, width, height), np.where(xmaj, height, width)
+    # the major axis: A0 + sA i in [0, NA)
+    inside_a = (A0 >= 0) & (A0 < NA)
+    lo = np.where(sA > 0, -A0, np.where(sA < 0, A0 - NA + 1, np.where(inside_a, 0, M + 1)))
+    hi = np.where(sA > 0, NA - 1 - A0, np.where(sA < 0, A0, M))
+    # the minor one: off(i) in [tlo, thi]
+    tlo = np.where(sB >= 0, -B0, B0 - NB + 1)
+    thi = np.where(sB >= 0, NB - 1 - B0, B0)
+    mm = np.maximum(m, 1)
+    ilo = -((-(2 * M * tlo - M + 1)) // (2 * mm))
+    ihi = (2 * M * thi + M) // (2 * mm)
+    inside_b = (B0 >= 0) & (B0 < NB)
+    ilo = np.where(m > 0, ilo, np.where(inside_b, 0, M + 1))
+    ihi = np.where(m > 0, ihi, M)
+    i0 = np.maximum.reduce([np.broadcast_to(np.asarray(first, dtype=np.int64), M.shape), lo, ilo])
+    i1 = np.minimum.reduce([M, hi, ihi])
+    return i0, i1
+
+
+def bresenham_segments(segments, first=None, last=None):
     """Pixels of many lines at once: ``segments`` (N, 4) int ``x0, y0, x1, y1``.
 
     Returns ``(xs, ys, seg, step)``: int64 pixel coordinates in drawing order,
     the index of the line each pixel belongs to and its step number along it
-    (0 at the first end point).  Every line has ``max(|dx|, |dy|) + 1`` pixels.
+    (0 at the first end point).  Every line has ``max(|dx|, |dy|) + 1`` pixels,
+    or with ``first`` / ``last`` (int arrays, e.g. ``clip_steps``) only its steps
+    ``first..last``: a line is never expanded beyond what is wanted of it.
     """
     s = np.asarray(segments, dtype=np.int64).reshape(-1, 4)
     if s.shape[0] == 0:
@@ -86,10 +127,12 @@ def bresenham_segments(segments):
     sx, sy = np.sign(dx), np.sign(dy)
     major = np.maximum(ax, ay)
     minor = np.minimum(ax, ay)
-    counts = major + 1
+    i0 = np.zeros_like(major) if first is None else np.asarray(first, dtype=np.int64)
+    i1 = major if last is None else np.asarray(last, dtype=np.int64)
+    counts = np.maximum(i1 - i0 + 1, 0)
     seg = np.repeat(np.arange(s.shape[0]), counts)
     starts = np.cumsum(counts) - counts
-    step = np.arange(int(counts.sum()), dtype=np.int64) - np.repeat(starts, counts)
+    step = np.arange(int(counts.sum()), dtype=np.int64) - np.repeat(starts - i0, counts)
     M = major[seg]
     m = minor[seg]
     off = np.where(M > 0, (2 * step * m + M - 1) // np.maximum(2 * M, 1), 0)

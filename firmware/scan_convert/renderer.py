@@ -38,7 +38,7 @@ from devices.framebuffer import FrameBuffer
 from devices.memory import DisplayMemory
 from devices.random_scan import (IDENTITY, KIND_JOINED, KIND_STROKE, Fault, RandomScanProcessor,
                                  VectorTiming)
-from firmware.scan_convert.primitives import _PATTERN_BITS, bresenham_segments, plot, units_to_pixels
+from firmware.scan_convert.primitives import _PATTERN_BITS, bresenham_segments, clip_steps, plot, units_to_pixels
 
 # fault register values of the display processor, by the names RenderStats.fault has always used
 FAULT_NAMES = {Fault.STACK_OVERFLOW: "STACK_OVERFLOW", Fault.STACK_UNDERFLOW: "STACK_UNDERFLOW",
@@ -48,6 +48,10 @@ FAULT_NAMES = {Fault.STACK_OVERFLOW: "STACK_OVERFLOW", Fault.STACK_UNDERFLOW: "S
 # raster's cost is RasterCostModel's, counted from what the pass did, not the DP's cycles).
 RASTER_DP_TIMING = VectorTiming(stack_depth=16)
 _NO_ROWS = np.zeros((0, 13), dtype=np.float64)
+# an end point further off than this (in display units, 65,536 screens) is beyond the drawing
+# processor's range: the vector is not drawn and the pass reports VECTOR_RANGE (scan conversion
+# is exact in 64-bit integers up to 2^30 pixels a vector, primitives.MAX_LINE_PIXELS)
+MAX_END_UNITS = float(1 << 26)
 
 
 @dataclass(frozen=True)
@@ -157,7 +161,7 @@ class RasterRenderer:
             fb.clear(self.background, buffer)
             st.clear_cycles = -(-fb.bytes_per_buffer // self.cost.clear_bytes_per_cycle)
         self._run_pass(st)
-        st.pixels_written = self._draw(self.sink.take(), st, buffer)
+        st.pixels_written = self._draw(self._in_range(self.sink.take(), st), st, buffer)
         c = self.cost
         st.cycles = (st.words_fetched * c.word_fetch_cycles + st.primitives * c.primitive_setup_cycles
                      + st.pixels_written * c.pixel_write_cycles + st.clear_cycles)
@@ -189,6 +193,17 @@ class RasterRenderer:
         elif p.fault != Fault.NONE:
             st.fault = FAULT_NAMES[p.fault]
 
+    @staticmethod
+    def _in_range(rows: np.ndarray, st: RenderStats) -> np.ndarray:
+        """The beam-on motions whose ends are within ``MAX_END_UNITS`` (NaN is not); if any is not,
+        the pass's fault is VECTOR_RANGE (unless it has one already) and the rest are drawn."""
+        ok = (np.abs(rows[:, 0:4]) <= MAX_END_UNITS).all(axis=1)
+        if ok.all():
+            return rows
+        if st.fault is None:
+            st.fault = "VECTOR_RANGE"
+        return rows[ok]
+
     def to_pixels(self, x, y):
         """Display-file units -> frame-buffer (column, row) through the viewport."""
         if self.viewport is None:
@@ -213,18 +228,19 @@ class RasterRenderer:
         ends = np.floor(rows[:, 0:4]).astype(np.int64)              # strokes: the generator's floats
         cols0, rows0 = self.to_pixels(ends[:, 0], ends[:, 1])
         cols1, rows1 = self.to_pixels(ends[:, 2], ends[:, 3])
-        xs, ys, seg, step = bresenham_segments(np.stack([cols0, rows0, cols1, rows1], axis=1))
-        keep = ~(joined[seg] & (step == 0))                         # a joined vector's vertex is written once
-        xs, ys, seg = xs[keep], ys[keep], seg[keep]
+        # only the steps on the frame buffer are made (a joined vector's vertex is written once,
+        # by the vector before it): a vector thrown far off costs what its visible part costs
+        first = joined.astype(np.int64)
+        i0, i1 = clip_steps(cols0, rows0, cols1, rows1, fb.width, fb.height, first)
+        xs, ys, seg, step = bresenham_segments(np.stack([cols0, rows0, cols1, rows1], axis=1), i0, i1)
         # runs of equal attributes, in drawing order; the line-style pattern restarts at each
-        # run and at every vector that is not joined to the last one
+        # run and at every vector that is not joined to the last one, and runs on over pixels
+        # off the frame buffer as over those on it
         change = np.ones(len(rows), dtype=bool)
         change[1:] = (colour[1:] != colour[:-1]) | (intensity[1:] != intensity[:-1]) | (style[1:] != style[:-1])
         if (style != 0).any():
-            n = np.bincount(seg, minlength=len(rows))
-            first = np.cumsum(n) - n
-            reset_at = np.where(change | ~joined, first, 0)
-            phase = np.arange(xs.size) - np.maximum.accumulate(reset_at)[seg]
+            phase_at = style_phase(cols0, rows0, cols1, rows1, first, change)
+            phase = phase_at[seg] + step
             on = np.ones(xs.size, dtype=bool)
             pix_style = style[seg]
             for code in np.unique(style[style != 0]).tolist():
@@ -250,6 +266,18 @@ class RasterRenderer:
             else:
                 written += plot(fb, xs[a:b], ys[a:b], c, buffer, intensity=level / 7, function="render")
         return written
+
+
+def style_phase(cols0, rows0, cols1, rows1, first, change) -> np.ndarray:
+    """Per vector, the line style's phase at its step 0: pixel i of vector v takes the style at
+    ``phase[v] + i``.  The phase counts the pixels written (steps ``first..M``) since the run of
+    equal attributes began (``change``) or the last vector not joined to the one before it
+    (``first == 0``)."""
+    M = np.maximum(np.abs(np.asarray(cols1) - cols0), np.abs(np.asarray(rows1) - rows0))
+    kept = M + 1 - first
+    start = np.cumsum(kept) - kept
+    reset_at = np.where(change | (first == 0), start, 0)
+    return start - np.maximum.accumulate(reset_at) - first
 
 
 class RasterWorkstation:

@@ -35,13 +35,19 @@ import numpy as np
 
 from devices.random_scan import KIND_JOINED, KIND_STROKE
 from devices.sm.asm import assemble
-from firmware.scan_convert.primitives import _PATTERN_BITS
-from firmware.scan_convert.renderer import RasterRenderer, RenderStats
+from firmware.scan_convert.primitives import _PATTERN_BITS, MAX_LINE_PIXELS, clip_steps
+from firmware.scan_convert.renderer import RasterRenderer, RenderStats, style_phase
 
 KERNEL_DIR = Path(__file__).parent
 ITEM_WORDS = 8
 BLOCK_THREADS = 192
 RUN_PIXELS = 64         # the most pixels one thread of line.asm writes
+# the most pixels one pass draws on the SMs: each is simulated cycle by cycle (about 650,000 a wall
+# second here), so a pass that would write more (a host's polyline of thousands of vectors across
+# the screen) draws this many and reports WORK_LIMIT, as one that runs away reports RUNAWAY
+MAX_PASS_PIXELS = 1 << 20
+BIN_VECTORS = 8192      # vectors binned at a time: their runs (64 bytes each, a vector's part on the
+                        # frame buffer cut in 64s) take a few MB whatever the pass holds
 
 
 def load_kernel(name: str):
@@ -89,6 +95,8 @@ class SMRenderer(RasterRenderer):
         self.fb_base = 0
         self.launches = 0
         self.kernel_cycles = 0
+        self.draw_cycles = self.draw_bytes = 0      # the last pass's launches before a stepped one
+        self.over_budget = False                    # the last pass had more than MAX_PASS_PIXELS
         self.last_launch = None
         self._stepping = False              # render(): start the kernel, do not run it (start_stepped)
         self.stepped: RenderStats | None = None     # a re-render whose kernel runs cycle by cycle
@@ -97,14 +105,17 @@ class SMRenderer(RasterRenderer):
         """The work items of one pass's beam-on motions (the binning step): (warps, 8, 32) uint32,
         field f of a warp's 32 threads in ``[w, f]`` (``line.asm``'s layout), padded with empty
         items to whole blocks.  See ``runs`` for what they hold."""
-        runs = self.runs(rows, run_pixels)
+        return self._items(self.runs(rows, run_pixels))
+
+    @staticmethod
+    def _items(runs: np.ndarray) -> np.ndarray:
         n = runs.shape[0]
         threads = max(BLOCK_THREADS, -(-n // BLOCK_THREADS) * BLOCK_THREADS)
         items = np.zeros((threads, ITEM_WORDS), dtype=np.int64)
         items[:n] = runs
         return (items & 0xFFFFFFFF).astype(np.uint32).reshape(-1, 32, ITEM_WORDS).transpose(0, 2, 1).copy()
 
-    def runs(self, rows: np.ndarray, run_pixels: int = RUN_PIXELS) -> np.ndarray:
+    def runs(self, rows: np.ndarray, run_pixels: int = RUN_PIXELS, phase=None) -> np.ndarray:
         """(N, 8) int64: one row per run of at most ``run_pixels`` pixels that a thread of
         ``line.asm`` writes -- n, first pixel's byte address, major and minor byte steps, K,
         first fraction, pattern, colour (the kernel's fields).
@@ -127,7 +138,9 @@ class SMRenderer(RasterRenderer):
 
         Runs are ordered solid before styled, longest first, so that a warp's threads take the
         same path for as many turns: a pixel that runs of different colours share takes the colour
-        of the thread that stores last (on the raster device: of the vector drawn last)."""
+        of the thread that stores last (on the raster device: of the vector drawn last).
+        ``phase``: the vectors' line-style phases (``style_phase`` + joined) when ``rows`` are part
+        of a pass (``_draw`` bins a long pass in pieces)."""
         n = len(rows)
         empty = np.zeros((0, ITEM_WORDS), dtype=np.int64)
         if not n:
@@ -146,44 +159,26 @@ class SMRenderer(RasterRenderer):
         ax, ay = np.abs(dx), np.abs(dy)
         M = np.maximum(ax, ay)
         m = np.minimum(ax, ay)
-        if int(M.max()) >= 1 << 30:
-            raise ValueError(f"a vector of {int(M.max())} pixels: more than the line kernel's 32-bit "
-                             "fractions hold")
-        # runs of ``run_pixels`` while the fractions are exact for them (M run_pixels <= 2^31); a
-        # vector longer than that (a transformation threw it far off the frame buffer) is cut into
-        # runs of one pixel: its clipped part, at most the frame buffer's width or height
-        run = np.where(M * run_pixels <= 1 << 31, run_pixels, 1)
-        # the line style's phase: pixel i of a vector takes the style at (phase + i - joined), counted
-        # over the run of equal attributes (restarting at a vector that is not joined), as on the raster
-        kept = M + 1 - joined
+        if int(M.max()) >= MAX_LINE_PIXELS:         # RasterRenderer._in_range keeps such vectors out
+            raise ValueError(f"a vector of {int(M.max())} pixels: beyond the drawing processor's range")
+        # runs of ``run_pixels``, or as many as the fractions are exact for (M run <= 2^31): a
+        # vector a transformation threw far off the frame buffer has short runs
+        run = np.clip((1 << 31) // np.maximum(M, 1), 1, run_pixels)
+        # the line style's phase (as on the raster): pixel i of a vector takes the style at
+        # (phase + i - joined), with phase counted from the vector's first pixel written
         change = np.ones(n, dtype=bool)
         change[1:] = (colour[1:] != colour[:-1]) | (intensity[1:] != intensity[:-1]) | (style[1:] != style[:-1])
-        first = np.cumsum(kept) - kept
-        reset_at = np.where(change | (joined == 0), first, 0)
-        phase = first - np.maximum.accumulate(reset_at)
+        if phase is None:
+            phase = style_phase(c0, r0, c1, r1, joined, change) + joined
         # the axes: A major, B minor; their starts, signs, sizes and byte steps
         xmaj = ax >= ay
         W, H, stride = fb.width, fb.height, fb.stride_bytes
         A0, B0 = np.where(xmaj, c0, r0), np.where(xmaj, r0, c0)
         sA, sB = np.where(xmaj, np.sign(dx), np.sign(dy)), np.where(xmaj, np.sign(dy), np.sign(dx))
-        NA, NB = np.where(xmaj, W, H), np.where(xmaj, H, W)
         stepA = sA * np.where(xmaj, 1, stride)
         stepB = sB * np.where(xmaj, stride, 1)
-        # clipping: the range of i inside on the major axis ...
-        inside_a = (A0 >= 0) & (A0 < NA)
-        lo = np.where(sA > 0, -A0, np.where(sA < 0, A0 - NA + 1, np.where(inside_a, 0, M + 1)))
-        hi = np.where(sA > 0, NA - 1 - A0, np.where(sA < 0, A0, M))
-        # ... and on the minor one: off(i) in [tlo, thi]
-        tlo = np.where(sB >= 0, -B0, B0 - NB + 1)
-        thi = np.where(sB >= 0, NB - 1 - B0, B0)
-        mm = np.maximum(m, 1)
-        ilo = -((-(2 * M * tlo - M + 1)) // (2 * mm))
-        ihi = (2 * M * thi + M) // (2 * mm)
-        inside_b = (B0 >= 0) & (B0 < NB)
-        ilo = np.where(m > 0, ilo, np.where(inside_b, 0, M + 1))
-        ihi = np.where(m > 0, ihi, M)
-        i0 = np.maximum.reduce([joined, lo, ilo])
-        i1 = np.minimum.reduce([M, hi, ihi])
+        # clipping: the range of i on the frame buffer (the raster device's own clip_steps)
+        i0, i1 = clip_steps(c0, r0, c1, r1, W, H, joined)
         count = np.maximum(i1 - i0 + 1, 0)
         # the runs
         pieces = -(-count // run)
@@ -210,29 +205,76 @@ class SMRenderer(RasterRenderer):
         order = np.lexsort((-cnt, style[v] != 0))
         return out[order]
 
+    def _batches(self, rows: np.ndarray, capacity: int):
+        """The pass's runs, binned BIN_VECTORS vectors at a time (so binning needs bounded memory
+        whatever the pass holds), in launches of at most ``capacity`` runs, in drawing order."""
+        kind = rows[:, 6].astype(np.int64)
+        joined = (kind == KIND_JOINED).astype(np.int64)
+        style = np.where(kind == KIND_STROKE, 0, rows[:, 8].astype(np.int64))
+        colour, intensity = rows[:, 10].astype(np.int64), rows[:, 7].astype(np.int64)
+        ends = np.floor(rows[:, 0:4]).astype(np.int64)
+        c0, r0 = self.to_pixels(ends[:, 0], ends[:, 1])
+        c1, r1 = self.to_pixels(ends[:, 2], ends[:, 3])
+        change = np.ones(len(rows), dtype=bool)
+        change[1:] = (colour[1:] != colour[:-1]) | (intensity[1:] != intensity[:-1]) | (style[1:] != style[:-1])
+        phase = style_phase(c0, r0, c1, r1, joined, change) + joined
+        pending = []
+        held = pixels = 0
+        self.over_budget = False
+        for v0 in range(0, len(rows), BIN_VECTORS):
+            runs = self.runs(rows[v0:v0 + BIN_VECTORS], phase=phase[v0:v0 + BIN_VECTORS])
+            total = np.cumsum(runs[:, 0]) + pixels
+            if total.size and total[-1] > MAX_PASS_PIXELS:
+                runs = runs[:int(np.searchsorted(total, MAX_PASS_PIXELS, side="right"))]
+                self.over_budget = True
+            pixels = int(total[runs.shape[0] - 1]) if runs.shape[0] else pixels
+            while runs.shape[0]:
+                take = runs[:capacity - held]
+                runs = runs[take.shape[0]:]
+                pending.append(take)
+                held += take.shape[0]
+                if held == capacity:
+                    yield np.concatenate(pending)
+                    pending, held = [], 0
+            if self.over_budget:
+                break
+        if held:
+            yield np.concatenate(pending)
+
     def _draw(self, rows: np.ndarray, st: RenderStats, buffer) -> int:
+        """Bin the pass's vectors into runs and launch ``line.asm`` on them: once, or, when the runs
+        are more than the work area after the frame buffers holds, in as many launches as it
+        takes, one after another (a later launch's pixels over an earlier one's, as later
+        vectors over earlier ones on the raster device).  Returns the bytes stored."""
         st.primitives = len(rows)
+        self.draw_cycles = self.draw_bytes = 0
         if not len(rows):
             return 0
         fb = self.fb
         self.fb_base = fb.base_addresses[fb._buffer(buffer)]
         dram = self.gpu.dram
-        items = self.work_items(rows)
-        if self.work_base + items.nbytes > dram.size:
-            # more runs than the DRAM after the frame buffers holds: one run per vector (none has
-            # more pixels inside than the frame buffer is wide or high), then give up
-            items = self.work_items(rows, max(RUN_PIXELS, int(fb.width), int(fb.height)))
-        if self.work_base + items.nbytes > dram.size:
-            raise ValueError(f"{items.shape[0] * 32} work items do not fit in DRAM after the frame buffers")
-        dram.words[self.work_base // 4:self.work_base // 4 + items.size] = items.reshape(-1)
-        params = [self.work_base]
-        grid = items.shape[0] * 32 // BLOCK_THREADS
-        if self._stepping:
-            self.gpu.begin(self.kernel, grid, BLOCK_THREADS, params)
-            return 0
-        result = self.gpu.launch_kernel(self.kernel, grid, BLOCK_THREADS, params)
-        self._launched(result)
-        return int(result.counters["bytes_stored"])
+        capacity = (dram.size - self.work_base) // (ITEM_WORDS * 4) // BLOCK_THREADS * BLOCK_THREADS
+        if capacity < BLOCK_THREADS:
+            raise ValueError("no room for one block of work items after the frame buffers")
+        batches = self._batches(rows, capacity)
+        batch = next(batches, None)
+        while batch is not None:
+            following = next(batches, None)
+            if following is None and self.over_budget and st.fault is None:
+                st.fault = "WORK_LIMIT"                 # all binned: the pass went over the budget
+            items = self._items(batch)
+            dram.words[self.work_base // 4:self.work_base // 4 + items.size] = items.reshape(-1)
+            params = [self.work_base]
+            grid = items.shape[0] * 32 // BLOCK_THREADS
+            if self._stepping and following is None:
+                self.gpu.begin(self.kernel, grid, BLOCK_THREADS, params)    # the last launch, stepped
+                return self.draw_bytes
+            result = self.gpu.launch_kernel(self.kernel, grid, BLOCK_THREADS, params)
+            self._launched(result)
+            self.draw_cycles += result.cycles
+            self.draw_bytes += int(result.counters["bytes_stored"])
+            batch = following
+        return self.draw_bytes
 
     def _launched(self, result) -> None:
         self.gpu.dram.memory.touch()
@@ -245,7 +287,7 @@ class SMRenderer(RasterRenderer):
         st = super().render(swap, clear, buffer)
         if self.last_launch is not None and st.primitives:
             # the SMs' cycles replace the drawing processor's pixel writes
-            st.cycles = st.clear_cycles + st.words_fetched * self.cost.word_fetch_cycles + self.last_launch.cycles
+            st.cycles = st.clear_cycles + st.words_fetched * self.cost.word_fetch_cycles + self.draw_cycles
         return st
 
     # ------------------------------------------------------------ the window's single step
@@ -283,7 +325,7 @@ class SMRenderer(RasterRenderer):
         self.stepped = None
         result = self.gpu.run() if self.gpu.running else self.gpu.result
         self._launched(result)
-        st.pixels_written = int(result.counters["bytes_stored"])
-        st.cycles = st.clear_cycles + st.words_fetched * self.cost.word_fetch_cycles + result.cycles
+        st.pixels_written = self.draw_bytes + int(result.counters["bytes_stored"])
+        st.cycles = st.clear_cycles + st.words_fetched * self.cost.word_fetch_cycles + self.draw_cycles + result.cycles
         self.last_stats = st
         return st

@@ -228,6 +228,61 @@ def test_renderer_faults_are_reported_not_raised():
     assert sc.RasterRenderer(mem, fb_of()).render().fault == "ILLEGAL_INSTRUCTION"
 
 
+def test_clip_steps_are_the_steps_on_the_frame_buffer():
+    """``clip_steps``: of every line, exactly the steps whose pixels lie on the frame buffer, found
+    in closed form (checked against the expanded line), from step 1 when the first is skipped."""
+    rng = np.random.default_rng(11)
+    ends = rng.integers(-60, 100, (400, 4))
+    ends[:40] = rng.integers(-100_000, 100_000, (40, 4))           # long lines through the buffer
+    first = rng.integers(0, 2, 400)
+    i0, i1 = sc.clip_steps(*ends.T, 37, 23, first)
+    xs, ys, seg, step = sc.bresenham_segments(ends)
+    on = (xs >= 0) & (xs < 37) & (ys >= 0) & (ys < 23) & (step >= first[seg])
+    for v in range(400):
+        steps = step[(seg == v) & on]
+        if steps.size:
+            assert (i0[v], i1[v]) == (steps.min(), steps.max()) and steps.size == i1[v] - i0[v] + 1, v
+        else:
+            assert i1[v] < i0[v], v
+    cx, cy, cseg, cstep = sc.bresenham_segments(ends, i0, i1)
+    assert sorted(zip(cseg.tolist(), cstep.tolist())) == sorted(zip(seg[on].tolist(), step[on].tolist()))
+    assert (cx == xs[on][np.lexsort((step[on], seg[on]))]).all()
+
+
+def test_a_vector_thrown_far_off_costs_its_visible_part_and_one_beyond_range_is_a_fault():
+    """The renderer makes only the pixels of a vector that are on the frame buffer: a vector from a
+    million units off (a transformation and relative moves can throw the beam there) draws its
+    visible part at once, its line style in phase with its first step.  An end beyond MAX_END_UNITS is out of the
+    drawing processor's range: that vector is not drawn, the pass says VECTOR_RANGE, the rest is."""
+    from firmware.scan_convert.renderer import MAX_END_UNITS
+    mem = DisplayMemory(256)
+    load(mem, 0, isa.encode("SET_LINESTYLE", imm=2), isa.encode("MOVE_ABS", 0, 512),
+         isa.encode("LINE_ABS", 1023, 512), isa.encode("END_FRAME"), isa.encode("JUMP", 3))
+    fb = fb_of(32, 32)
+    r = sc.RasterRenderer(mem, fb)
+    near = r.render()
+    dashes = fb.pixels(fb.draw_buffer).copy()
+    from firmware.scan_convert.primitives import _PATTERN_BITS
+    far = np.zeros((1, 13))
+    far[0, 7], far[0, 8], far[0, 10] = 7, 2, 1
+    far[0, 0:4] = (-1_000_000 * 1024 - 7, 512, 1023, 512)          # 32 million pixels, 32 visible
+    fb.clear(0)
+    r._draw(far, sc.RenderStats(), None)
+    (c0,), (row,) = r.to_pixels(np.array([far[0, 0]]), np.array([512.0]))
+    bits = _PATTERN_BITS[2]
+    expected = bits[(np.arange(32) - c0) % bits.size]                # column c is step c - c0
+    assert (fb.pixels(fb.draw_buffer)[row].astype(bool) == expected).all() and near.fault is None
+    rows = np.zeros((2, 13))
+    rows[:, 7], rows[:, 8], rows[:, 10] = 7, 2, 1
+    rows[:, 0:4] = (0, 512, 0, 512)
+    rows[1, 0:4] = (0, 512, 1023, 512)
+    rows[0, 0] = -2 * MAX_END_UNITS
+    fb.clear(0)
+    st = sc.RenderStats()
+    r._draw(r._in_range(rows, st), st, None)
+    assert st.fault == "VECTOR_RANGE" and (fb.pixels(fb.draw_buffer) == dashes).all()
+
+
 def test_segment_changes_re_render_the_frame_buffer_and_count_the_cost():
     segments = pytest.importorskip("firmware.segments")
     mem = DisplayMemory(4096)

@@ -144,9 +144,9 @@ def test_the_fraction_wraps_exactly_where_bresenhams_remainder_does():
         assert (wraps == exact).all(), M
 
 
-def test_a_vector_thrown_far_off_the_buffer_is_cut_into_single_pixels_and_a_huge_one_refused():
+def test_a_vector_thrown_far_off_the_buffer_is_cut_into_short_runs_and_a_huge_one_refused():
     # M = ~2^27 pixels: too long for runs of RUN_PIXELS with 32-bit fractions, so its part inside
-    # is runs of one pixel -- the closed form's pixels, checked here in Python integers
+    # is runs of 2^31 // M pixels (here 10) -- the closed form's pixels, checked here in Python integers
     sm, _ = _boards()
     rows = np.zeros((1, 13))
     x0, y0, x1, y1 = -(1 << 30), 300, (1 << 30) + 12345, 700
@@ -154,7 +154,7 @@ def test_a_vector_thrown_far_off_the_buffer_is_cut_into_single_pixels_and_a_huge
     rows[0, 7], rows[0, 10] = 7, 1
     sm.fb_base = 0
     runs = sm.runs(rows)
-    assert len(runs) and (runs[:, 0] == 1).all()
+    assert len(runs) and runs[:, 0].max() == 10
     c0, r0 = (int(v[0]) for v in sm.to_pixels(np.array([x0]), np.array([y0])))
     c1, r1 = (int(v[0]) for v in sm.to_pixels(np.array([x1]), np.array([y1])))
     M, m = c1 - c0, abs(r1 - r0)
@@ -167,7 +167,7 @@ def test_a_vector_thrown_far_off_the_buffer_is_cut_into_single_pixels_and_a_huge
             expected.add(y * W + x)
     assert {a for a, _ in _walk(runs)} == expected and len(expected) > 50
     rows[0, 2] = float(1 << 40)
-    with pytest.raises(ValueError, match="32-bit"):
+    with pytest.raises(ValueError, match="range"):       # the pass keeps such vectors out (VECTOR_RANGE)
         sm.runs(rows)
 
 
@@ -184,9 +184,10 @@ def test_the_kernel_on_the_sms_draws_the_raster_devices_pixels(seed):
     assert written == sm.last_launch.counters["bytes_stored"] > 0
 
 
-def test_more_runs_than_dram_holds_fall_back_to_one_run_per_vector():
+def test_more_runs_than_dram_holds_are_drawn_in_several_launches():
     # room for 192 work items after the frame buffers: 80 long vectors are cut into more runs
-    # than that, so each vector becomes one run (the same pixels); more vectors than items: refused
+    # than that, so they are launched 192 at a time, one launch after another -- the same pixels,
+    # the line style's phase running on across launches, and a later vector over an earlier one
     rng = np.random.default_rng(5)
     sm, raster = _boards(160, 120, work_bytes=192 * 32)
     rows = _rows(rng, 80, lo=0, hi=1023, styles=True)
@@ -196,7 +197,34 @@ def test_more_runs_than_dram_holds_fall_back_to_one_run_per_vector():
     expected = _raster_pixels(raster, rows)
     fb = sm.fb
     fb.clear(0)
-    sm._draw(rows, RenderStats(), None)
+    launches = sm.launches
+    written = sm._draw(rows, RenderStats(), None)
     assert (fb.pixels(fb.draw_buffer) == expected).all()
-    with pytest.raises(ValueError, match="do not fit"):
-        sm._draw(np.repeat(rows, 4, axis=0), RenderStats(), None)
+    assert sm.launches - launches == -(-len(sm.runs(rows)) // 192) >= 2
+    assert written == sm.draw_bytes > 0
+    many = np.repeat(rows, 4, axis=0)                          # 320 vectors: still drawn, in more launches
+    fb.clear(0)
+    sm._draw(many, RenderStats(), None)
+    assert (fb.pixels(fb.draw_buffer) == _raster_pixels(raster, many)).all()
+
+
+def test_a_pass_over_the_pixel_budget_draws_the_budget_and_reports_work_limit(monkeypatch):
+    """Every pixel on the SMs is simulated cycle by cycle, so a pass draws at most MAX_PASS_PIXELS
+    (a host's polyline of thousands of screen-crossing vectors would otherwise take minutes): the
+    runs up to the budget are drawn, in drawing order, and the pass's fault says WORK_LIMIT."""
+    import firmware.sm.renderer as renderer
+    monkeypatch.setattr(renderer, "MAX_PASS_PIXELS", 3000)
+    sm, raster = _boards(160, 120)
+    rows = np.zeros((60, 13))
+    rows[:, 0], rows[:, 2] = 0, 1023                                # 60 separate 160-pixel lines
+    rows[:, 1] = rows[:, 3] = 40 + 15 * np.arange(60)
+    rows[:, 7], rows[:, 10] = 7, 1
+    st = RenderStats()
+    fb = sm.fb
+    fb.clear(0)
+    written = sm._draw(rows, st, None)
+    assert st.fault == "WORK_LIMIT" and 0 < written <= 3000
+    assert fb.pixels(fb.draw_buffer).astype(bool).sum() == written
+    st = RenderStats()
+    sm._draw(rows[:10], st, None)                                   # 1,600 pixels: within it
+    assert st.fault is None
