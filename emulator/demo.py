@@ -335,6 +335,8 @@ def paced(scene_step):
     """``scene_step`` paced to the board (see the module's docstring)."""
     def step_when_ready(machine: Machine, frame: int, frames: int = 120, *every) -> None:
         pace = _paces.setdefault(machine, _Pace())
+        if pace.sent is not None and frame <= pace.sent:
+            pace.sent = pace.shown = None           # the frames count from 1 again: a new run
         board = machine.board
         if not board.settled:
             pace.shown = None
@@ -353,7 +355,12 @@ def paced(scene_step):
 
 def _paced(setup_and_step):
     scene_setup, scene_step = setup_and_step
-    return scene_setup, paced(scene_step)
+
+    def setup_anew(machine: Machine) -> None:
+        _paces.pop(machine, None)               # a scene set up again starts with no pace of its own
+        scene_setup(machine)
+    setup_anew.__doc__ = scene_setup.__doc__
+    return setup_anew, paced(scene_step)
 
 
 SCENES = {"segments": _paced((setup, step)), "morph": _paced((morph_setup, morph_step)),

@@ -139,3 +139,23 @@ def test_the_demo_command_shows_the_picture_on_a_board_without_refresh(device, t
     assert len(np.unique(img.reshape(-1, 3), axis=0)) > 1
     lit = (img.astype(int).sum(axis=2) > img.astype(int).sum(axis=2).min() + 30)
     assert lit.mean() > 0.005
+
+
+def test_a_run_that_counts_its_frames_from_1_again_is_paced_afresh():
+    """The pace belongs to a run: the scene's steps run again on the same storage tube (its
+    frames counted from 1 again, the board settled) change the display file as the first run's
+    did, not held back by the first run's last change."""
+    m = small_machine("dvst")
+    first, _ = _changes_per_frame(m, 120)
+    m.settle(m.time_ns + 5_000_000_000)
+    step_ = SCENES["segments"][1]
+    events = []
+    m.display_file.listeners.append(lambda event, **d: events.append(event))
+    again = []
+    for frame in range(1, 121):
+        m.run_frames(1)
+        before = len(events)
+        step_(m, frame, 120)
+        if len(events) > before:
+            again.append(frame)
+    assert first and again and again[0] == 4 and len(again) >= 2

@@ -1,7 +1,8 @@
 """The ``gpu`` board: the display file drawn by SIMT kernels into a frame buffer in the SMs' DRAM.
 
 One display file is rendered on the ``raster`` board (numpy scan conversion on the
-controller) and on the ``gpu`` board (one SIMT thread per vector): the same pixels, except
+controller) and on the ``gpu`` board (one SIMT thread per run of up to 64 pixels of a
+vector, clipped by the controller): the same pixels, except
 where vectors of different colours overlap (the rule is stated and tested below).
 """
 from __future__ import annotations
