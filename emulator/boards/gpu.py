@@ -86,6 +86,17 @@ class GPUBoard(RasterBoard):
             self._stepped_finished(r.complete_stepped())
         super().run_until(t_ns)
 
+    @property
+    def settled(self) -> bool:
+        """Not while a single-stepped re-render's kernel is still running (``step``)."""
+        return self.firmware.renderer.stepped is None
+
+    def settle(self, limit_ns: int) -> bool:
+        r = self.firmware.renderer
+        if r.stepped is not None:               # the kernel's cycles take no simulated time
+            self._stepped_finished(r.complete_stepped())
+        return True
+
     # --------------------------------------------------------------- views
     def counters(self) -> dict[str, int]:
         out = super().counters()

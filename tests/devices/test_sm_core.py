@@ -562,13 +562,17 @@ def test_coalescing_a_list_is_coalescing_an_array(addresses, sizes):
 # A store writes no register, so a warp's values run on past it (``Ins.stop``) -- up to the first
 # instruction that overwrites a register or predicate a store before it still has to read.  Random
 # programs that store and then overwrite the stored value, the address and the guard, in loops and
-# if/else, leave the memory that the scalar reference executor leaves.
+# if/else, leave the memory that the scalar reference executor leaves.  The guards and the loops'
+# trip counts depend on bits of the thread's id, so warps split and reconverge (a guard from the
+# random values alone would send nearly every lane the same way).
 @st.composite
 def store_programs(draw):
     lines = ["    S2R R0, SR_GTID", "    SHL R15, R0, 6", "    MOVI R31, 0"]
     for r in range(1, 7):
         lines += [f"    LI R{r}, {draw(st.integers(-(1 << 31), (1 << 31) - 1))}", f"    IADD R{r}, R{r}, R0"]
-    lines += ["    ISETP.LT P0, R1, R2", "    ISETP.LT P1, R3, R31"]
+    m0, m1 = draw(st.integers(1, 7)), draw(st.integers(1, 7))
+    lines += [f"    AND R11, R0, {m0}", "    ISETP.NE P0, R11, R31",
+              f"    AND R10, R0, {m1}", "    ISETP.EQ P1, R10, R31"]
     label = 0
     for _ in range(draw(st.integers(1, 14))):
         kind = draw(st.integers(0, 5))
@@ -588,7 +592,7 @@ def store_programs(draw):
             lines.append(f"    {draw(st.sampled_from(['IADD', 'ISUB', 'XOR', 'SHL', 'IMAX']))} R{a}, R{a}, R{b}")
         elif kind == 4:                                 # a loop that stores every turn and steps its address
             label += 1
-            lines += [f"    IADD R13, R15, {4 * slot}", f"    MOVI R12, {draw(st.integers(1, 4))}",
+            lines += [f"    IADD R13, R15, {4 * slot}", "    AND R12, R0, 3", f"    IADD R12, R12, {draw(st.integers(1, 4))}",
                       f"loop{label}: STG [R13+0], R{a}", "    IADD R13, R13, 4", f"    IADD R{a}, R{a}, R0",
                       "    IADD R12, R12, -1", "    ISETP.GT P2, R12, R31", f"@P2 BRA loop{label}"]
         else:                                           # if / else, each path storing

@@ -152,11 +152,12 @@ def test_single_step_runs_one_sm_cycle_and_the_listing_follows_the_warps():
         moves += len(moved)
     assert seen == set(after) and moves >= 12    # every warp moved through the kernel, step by step
     assert board.firmware.renderer.launches == launches      # the kernel is still running
+    assert not m.settled                         # the stepped re-render is not on the screen yet
     w0 = board.gpu.sms[0].warp_states()[0]
     assert f"  block {w0[0]} warp {w0[1]}: pc {w0[2]} mask " in "\n".join(board.status_lines())
     # running on finishes the stepped kernel: the same picture as a whole re-render
     m.run_frames(1)
-    assert not board.gpu.running
+    assert not board.gpu.running and m.settled
     assert board.firmware.renderer.launches == launches + 1
     fb = board.framebuffer
     assert not fb.swap_pending and (fb.pixels(fb.displayed) == expected).all()
