@@ -51,6 +51,21 @@ def make_window(tmp_path):
         win.close()
 
 
+def lines_until_ready(child, seconds: float) -> list[str]:
+    """What a window started in a child process printed until it said "ready" (asserted)."""
+    said = []
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        line = child.stdout.readline()
+        if not line:
+            break
+        said.append(line.strip())
+        if line.strip() == "ready":
+            break
+    assert "ready" in said, (said, child.stderr.read() if child.poll() is not None else "")
+    return said
+
+
 def key(k, unicode="", mod=0):
     return pygame.event.Event(pygame.KEYDOWN, key=k, mod=mod, unicode=unicode)
 
@@ -446,16 +461,7 @@ def test_a_real_window_under_xvfb_shows_the_glow(tmp_path):
         stop = tmp_path / "stop"
         child = subprocess.Popen([sys.executable, "-c", CHILD, str(stop)], cwd=REPO, env=env,
                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        said = []
-        deadline = time.monotonic() + 30
-        while time.monotonic() < deadline:
-            line = child.stdout.readline()
-            if not line:
-                break
-            said.append(line.strip())
-            if line.strip() == "ready":
-                break
-        assert "ready" in said, (said, child.stderr.read() if child.poll() is not None else "")
+        said = lines_until_ready(child, 30)
         assert "available True" in said and "driver x11" in said
         dump = subprocess.run(["xwd", "-root", "-silent", "-display", f":{number}"],
                               capture_output=True, check=True, timeout=20).stdout

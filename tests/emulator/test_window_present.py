@@ -28,7 +28,7 @@ import pytest
 from emulator import window as W
 from emulator.machine import Machine
 from emulator.png import read_png
-from tests.emulator.test_window import read_xwd
+from tests.emulator.test_window import lines_until_ready, read_xwd
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -165,16 +165,7 @@ def _shown_on_x(number: str, tmp_path: Path, hint: str | None):
     child = subprocess.Popen([sys.executable, "-c", CHILD, str(stop), str(png)], cwd=REPO, env=env,
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        said = []
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline:
-            line = child.stdout.readline()
-            if not line:
-                break
-            said.append(line.strip())
-            if line.strip() == "ready":
-                break
-        assert "ready" in said, (said, child.stderr.read() if child.poll() is not None else "")
+        said = lines_until_ready(child, 60)
         time.sleep(0.2)
         dump = subprocess.run(["xwd", "-root", "-silent", "-display", f":{number}"],
                               capture_output=True, check=True, timeout=20).stdout
