@@ -204,6 +204,18 @@ class RasterRenderer:
             st.fault = "VECTOR_RANGE"
         return rows[ok]
 
+    def vectors(self, rows: np.ndarray) -> "Vectors":
+        """One pass's beam-on motions as scan conversion reads them (``Vectors``)."""
+        kind = rows[:, 6].astype(np.int64)
+        style = np.where(kind == KIND_STROKE, 0, rows[:, 8].astype(np.int64))    # strokes are solid
+        colour, intensity = rows[:, 10].astype(np.int64), rows[:, 7].astype(np.int64)
+        ends = np.floor(rows[:, 0:4]).astype(np.int64)              # strokes: the generator's floats
+        c0, r0 = self.to_pixels(ends[:, 0], ends[:, 1])
+        c1, r1 = self.to_pixels(ends[:, 2], ends[:, 3])
+        change = np.ones(len(rows), dtype=bool)
+        change[1:] = (colour[1:] != colour[:-1]) | (intensity[1:] != intensity[:-1]) | (style[1:] != style[:-1])
+        return Vectors((kind == KIND_JOINED).astype(np.int64), style, colour, intensity, c0, r0, c1, r1, change)
+
     def to_pixels(self, x, y):
         """Display-file units -> frame-buffer (column, row) through the viewport."""
         if self.viewport is None:
@@ -219,28 +231,14 @@ class RasterRenderer:
         if not len(rows):
             return 0
         fb = self.fb
-        kind = rows[:, 6].astype(np.int64)
-        stroke = kind == KIND_STROKE
-        joined = kind == KIND_JOINED
-        intensity = rows[:, 7].astype(np.int64)
-        style = np.where(stroke, 0, rows[:, 8].astype(np.int64))    # character strokes are solid
-        colour = rows[:, 10].astype(np.int64)
-        ends = np.floor(rows[:, 0:4]).astype(np.int64)              # strokes: the generator's floats
-        cols0, rows0 = self.to_pixels(ends[:, 0], ends[:, 1])
-        cols1, rows1 = self.to_pixels(ends[:, 2], ends[:, 3])
+        v = self.vectors(rows)
+        style, colour, intensity, change = v.style, v.colour, v.intensity, v.change
         # only the steps on the frame buffer are made (a joined vector's vertex is written once,
         # by the vector before it): a vector thrown far off costs what its visible part costs
-        first = joined.astype(np.int64)
-        i0, i1 = clip_steps(cols0, rows0, cols1, rows1, fb.width, fb.height, first)
-        xs, ys, seg, step = bresenham_segments(np.stack([cols0, rows0, cols1, rows1], axis=1), i0, i1)
-        # runs of equal attributes, in drawing order; the line-style pattern restarts at each
-        # run and at every vector that is not joined to the last one, and runs on over pixels
-        # off the frame buffer as over those on it
-        change = np.ones(len(rows), dtype=bool)
-        change[1:] = (colour[1:] != colour[:-1]) | (intensity[1:] != intensity[:-1]) | (style[1:] != style[:-1])
+        i0, i1 = clip_steps(v.c0, v.r0, v.c1, v.r1, fb.width, fb.height, v.first)
+        xs, ys, seg, step = bresenham_segments(np.stack([v.c0, v.r0, v.c1, v.r1], axis=1), i0, i1)
         if (style != 0).any():
-            phase_at = style_phase(cols0, rows0, cols1, rows1, first, change)
-            phase = phase_at[seg] + step
+            phase = v.style_phase()[seg] + step
             on = np.ones(xs.size, dtype=bool)
             pix_style = style[seg]
             for code in np.unique(style[style != 0]).tolist():
@@ -268,16 +266,33 @@ class RasterRenderer:
         return written
 
 
-def style_phase(cols0, rows0, cols1, rows1, first, change) -> np.ndarray:
-    """Per vector, the line style's phase at its step 0: pixel i of vector v takes the style at
-    ``phase[v] + i``.  The phase counts the pixels written (steps ``first..M``) since the run of
-    equal attributes began (``change``) or the last vector not joined to the one before it
-    (``first == 0``)."""
-    M = np.maximum(np.abs(np.asarray(cols1) - cols0), np.abs(np.asarray(rows1) - rows0))
-    kept = M + 1 - first
-    start = np.cumsum(kept) - kept
-    reset_at = np.where(change | (first == 0), start, 0)
-    return start - np.maximum.accumulate(reset_at) - first
+@dataclass
+class Vectors:
+    """One pass's beam-on motions as scan conversion reads them (``RasterRenderer.vectors``): per
+    vector its first step written (1: joined to the vector before, whose end it shares), line
+    style (0 for character strokes), colour, intensity, end points in frame-buffer pixels, and
+    whether a run of equal attributes starts at it."""
+
+    first: np.ndarray
+    style: np.ndarray
+    colour: np.ndarray
+    intensity: np.ndarray
+    c0: np.ndarray
+    r0: np.ndarray
+    c1: np.ndarray
+    r1: np.ndarray
+    change: np.ndarray
+
+    def style_phase(self) -> np.ndarray:
+        """Per vector, the line style's phase at its step 0: pixel i of vector v takes the style at
+        ``phase[v] + i``.  The phase counts the pixels written (steps ``first..M``) since the run of
+        equal attributes began or the last vector not joined to the one before it, and runs on
+        over pixels off the frame buffer as over those on it."""
+        M = np.maximum(np.abs(self.c1 - self.c0), np.abs(self.r1 - self.r0))
+        kept = M + 1 - self.first
+        start = np.cumsum(kept) - kept
+        reset_at = np.where(self.change | (self.first == 0), start, 0)
+        return start - np.maximum.accumulate(reset_at) - self.first
 
 
 class RasterWorkstation:

@@ -33,10 +33,9 @@ from pathlib import Path
 
 import numpy as np
 
-from devices.random_scan import KIND_JOINED, KIND_STROKE
 from devices.sm.asm import assemble
 from firmware.scan_convert.primitives import _PATTERN_BITS, MAX_LINE_PIXELS, clip_steps
-from firmware.scan_convert.renderer import RasterRenderer, RenderStats, style_phase
+from firmware.scan_convert.renderer import RasterRenderer, RenderStats
 
 KERNEL_DIR = Path(__file__).parent
 ITEM_WORDS = 8
@@ -139,22 +138,16 @@ class SMRenderer(RasterRenderer):
         Runs are ordered solid before styled, longest first, so that a warp's threads take the
         same path for as many turns: a pixel that runs of different colours share takes the colour
         of the thread that stores last (on the raster device: of the vector drawn last).
-        ``phase``: the vectors' line-style phases (``style_phase`` + joined) when ``rows`` are part
+        ``phase``: the vectors' line-style phases (``Vectors.style_phase``) when ``rows`` are part
         of a pass (``_draw`` bins a long pass in pieces)."""
         n = len(rows)
         empty = np.zeros((0, ITEM_WORDS), dtype=np.int64)
         if not n:
             return empty
         fb = self.fb
-        kind = rows[:, 6].astype(np.int64)
-        stroke = kind == KIND_STROKE
-        joined = (kind == KIND_JOINED).astype(np.int64)
-        intensity = rows[:, 7].astype(np.int64)
-        style = np.where(stroke, 0, rows[:, 8].astype(np.int64))
-        colour = rows[:, 10].astype(np.int64)
-        ends = np.floor(rows[:, 0:4]).astype(np.int64)
-        c0, r0 = self.to_pixels(ends[:, 0], ends[:, 1])
-        c1, r1 = self.to_pixels(ends[:, 2], ends[:, 3])
+        vec = self.vectors(rows)
+        joined, style, colour = vec.first, vec.style, vec.colour
+        c0, r0, c1, r1 = vec.c0, vec.r0, vec.c1, vec.r1
         dx, dy = c1 - c0, r1 - r0
         ax, ay = np.abs(dx), np.abs(dy)
         M = np.maximum(ax, ay)
@@ -164,12 +157,9 @@ class SMRenderer(RasterRenderer):
         # runs of ``run_pixels``, or as many as the fractions are exact for (M run <= 2^31): a
         # vector a transformation threw far off the frame buffer has short runs
         run = np.clip((1 << 31) // np.maximum(M, 1), 1, run_pixels)
-        # the line style's phase (as on the raster): pixel i of a vector takes the style at
-        # (phase + i - joined), with phase counted from the vector's first pixel written
-        change = np.ones(n, dtype=bool)
-        change[1:] = (colour[1:] != colour[:-1]) | (intensity[1:] != intensity[:-1]) | (style[1:] != style[:-1])
+        # the line style's phase (as on the raster): pixel i of a vector takes the style at phase + i
         if phase is None:
-            phase = style_phase(c0, r0, c1, r1, joined, change) + joined
+            phase = vec.style_phase()
         # the axes: A major, B minor; their starts, signs, sizes and byte steps
         xmaj = ax >= ay
         W, H, stride = fb.width, fb.height, fb.stride_bytes
@@ -195,10 +185,10 @@ class SMRenderer(RasterRenderer):
         x, y = np.where(xmaj[v], a, b), np.where(xmaj[v], b, a)
         diagonal = (mv == Mv) & (Mv > 0)
         major = stepA[v] + np.where(diagonal, stepB[v], 0)
-        # the style: bit 31 of (pattern << (pixels left)) is the style at phase + (s + j) - joined
-        # for pixel j of the run (pixels left: cnt - j), i.e. the repeated style turned right by T
+        # the style: bit 31 of (pattern << (pixels left)) is the style at phase + (s + j) for
+        # pixel j of the run (pixels left: cnt - j), i.e. the repeated style turned right by T
         rep = np.array([p[0] for p in self.patterns], dtype=np.uint64)[style[v]]
-        turn = ((s + cnt - 31 - joined[v] + phase[v]) % 32).astype(np.uint64)
+        turn = ((s + cnt - 31 + phase[v]) % 32).astype(np.uint64)
         bits = ((rep >> turn) | (rep << (np.uint64(32) - turn))) & np.uint64(0xFFFFFFFF)
         pattern = np.where(style[v] == 0, 0xFFFFFFFF, bits.astype(np.int64))
         out = np.stack([cnt, self.fb_base + y * stride + x, major, stepB[v], slope, frac, pattern, colour[v]], axis=1)
@@ -208,16 +198,7 @@ class SMRenderer(RasterRenderer):
     def _batches(self, rows: np.ndarray, capacity: int):
         """The pass's runs, binned BIN_VECTORS vectors at a time (so binning needs bounded memory
         whatever the pass holds), in launches of at most ``capacity`` runs, in drawing order."""
-        kind = rows[:, 6].astype(np.int64)
-        joined = (kind == KIND_JOINED).astype(np.int64)
-        style = np.where(kind == KIND_STROKE, 0, rows[:, 8].astype(np.int64))
-        colour, intensity = rows[:, 10].astype(np.int64), rows[:, 7].astype(np.int64)
-        ends = np.floor(rows[:, 0:4]).astype(np.int64)
-        c0, r0 = self.to_pixels(ends[:, 0], ends[:, 1])
-        c1, r1 = self.to_pixels(ends[:, 2], ends[:, 3])
-        change = np.ones(len(rows), dtype=bool)
-        change[1:] = (colour[1:] != colour[:-1]) | (intensity[1:] != intensity[:-1]) | (style[1:] != style[:-1])
-        phase = style_phase(c0, r0, c1, r1, joined, change) + joined
+        phase = self.vectors(rows).style_phase()
         pending = []
         held = pixels = 0
         self.over_budget = False
