@@ -355,12 +355,7 @@ def paced(scene_step):
 
 def _paced(setup_and_step):
     scene_setup, scene_step = setup_and_step
-
-    def setup_anew(machine: Machine) -> None:
-        _paces.pop(machine, None)               # a scene set up again starts with no pace of its own
-        scene_setup(machine)
-    setup_anew.__doc__ = scene_setup.__doc__
-    return setup_anew, paced(scene_step)
+    return scene_setup, paced(scene_step)
 
 
 SCENES = {"segments": _paced((setup, step)), "morph": _paced((morph_setup, morph_step)),
